@@ -2,5 +2,22 @@
 
 Owns the physics: the parameter set, the constitutive laws (oleo strut, tyres, aerodynamics,
 fin, thrust), the equations of motion, the straight-run trim and a time-domain simulator.
-Imports numpy and scipy only; hands out plain callables to the continuation engine.
+Imports numpy and scipy only (numba as an accelerator); hands out plain callables to the
+continuation engine.
 """
+
+from .parameters import (
+    AircraftParameters,
+    ParameterError,
+    default_parameter_path,
+    default_parameters,
+    load_parameters,
+)
+
+__all__ = [
+    "AircraftParameters",
+    "ParameterError",
+    "default_parameter_path",
+    "default_parameters",
+    "load_parameters",
+]
