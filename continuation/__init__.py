@@ -3,4 +3,14 @@
 Knows nothing about any application: equilibrium branches, folds, Hopf and branch points,
 two-parameter fold and Hopf curves with codimension-2 points, and periodic orbits by
 orthogonal collocation. Imports only the standard library, numpy and scipy.
+
+The public API is exactly what this module re-exports. Each module adds one import line and
+one ``__all__ +=`` line below (append yours at the end).
 """
+
+from ._problem import Problem
+from ._results import SpecialPoint
+from ._settings import Settings
+from ._status import ContinuationError, Status
+
+__all__ = ["ContinuationError", "Problem", "Settings", "SpecialPoint", "Status"]
