@@ -90,6 +90,13 @@ class AircraftParameters:
     """Principal yaw inertia about body z [kg m²]."""
     g: float = _positive("m/s^2", 100.0)
     """Gravitational acceleration [m/s²]."""
+    m_piston_n: float = _positive("kg", why="the multibody model needs a finite unsprung mass")
+    """Nose piston + wheel (unsprung) mass, part of ``mass`` [kg]; used only by ``multibody/``
+    (the reduced model's wheels are massless). Allowed (0, inf); the sum of all unsprung masses
+    must stay below ``mass``."""
+    m_piston_m: float = _positive("kg", why="the multibody model needs a finite unsprung mass")
+    """Main piston + wheel (unsprung) mass, each, part of ``mass`` [kg]; used only by
+    ``multibody/``. Allowed (0, inf)."""
 
     # -- geometry ---------------------------------------------------------------------------
     a_n: float = _positive("m", 50.0)
@@ -315,6 +322,14 @@ class AircraftParameters:
 
     def _check_consistency(self) -> None:
         """Physical relations between fields (beyond single-field ranges)."""
+        unsprung = self.m_piston_n + 2.0 * self.m_piston_m
+        if unsprung >= 0.5 * self.mass:
+            raise ParameterError(
+                "m_piston_m",
+                self.m_piston_m,
+                f"m_piston_n + 2 m_piston_m = {unsprung:.6g} kg must be < mass/2 = "
+                f"{0.5 * self.mass:.6g} kg (the pistons are a small part of the total mass)",
+            )
         for gear in ("n", "m"):
             s_max = getattr(self, f"s_max_{gear}")
             full = getattr(self, f"V_gas_{gear}") / getattr(self, f"A_a_{gear}")
