@@ -21,3 +21,26 @@ __all__ = [
     "default_parameters",
     "load_parameters",
 ]
+
+# -- time series, test points and run classification (reduced_model/timeseries.py) ------------
+from .timeseries import (
+    CHANNELS,
+    Outcome,
+    OutcomeKind,
+    RunStatus,
+    TestPoint,
+    TimeSeries,
+    classify,
+    settled,
+)
+
+__all__ += [
+    "CHANNELS",
+    "Outcome",
+    "OutcomeKind",
+    "RunStatus",
+    "TestPoint",
+    "TimeSeries",
+    "classify",
+    "settled",
+]
