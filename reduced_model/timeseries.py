@@ -67,6 +67,7 @@ __all__ = [
     "RunStatus",
     "TestPoint",
     "TimeSeries",
+    "channel_unit",
     "classify",
     "settled",
 ]
