@@ -14,3 +14,10 @@ from ._settings import Settings
 from ._status import ContinuationError, Status
 
 __all__ = ["ContinuationError", "Problem", "Settings", "SpecialPoint", "Status"]
+
+from ._branch import Branch
+from ._equilibria import continue_equilibria, switch_branch
+from ._events import Event
+from .testing import assert_branch_consistent
+
+__all__ += ["Branch", "Event", "assert_branch_consistent", "continue_equilibria", "switch_branch"]

@@ -46,6 +46,13 @@ class Settings:
     """Bracket width (in arclength) at which bisection on a test function stops."""
     neutral_saddle_tol: float = 1e-8
     """|Im λ| below this (relative) counts a pair as real: a neutral saddle, not a Hopf point."""
+    stability_tol: float = 1e-8
+    """An eigenvalue counts as unstable when ``Re λ > stability_tol * max(1, max|λ|)``."""
+    dense_eig_max_n: int = 200
+    """Up to this state dimension all eigenvalues are computed densely (even for a sparse
+    Jacobian); above it only the ``n_sparse_eigs`` rightmost ones, with ARPACK."""
+    n_sparse_eigs: int = 8
+    """Number of rightmost eigenvalues computed in the large sparse case."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -62,11 +69,18 @@ class Settings:
             "locate_tol",
             "bisection_tol",
             "neutral_saddle_tol",
+            "stability_tol",
         )
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ContinuationError(f"Settings.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("max_steps", "newton_max_iter", "locate_max_iter"):
+        for name in (
+            "max_steps",
+            "newton_max_iter",
+            "locate_max_iter",
+            "dense_eig_max_n",
+            "n_sparse_eigs",
+        ):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise ContinuationError(f"Settings.{name} must be an integer >= 1, got {value!r}")
