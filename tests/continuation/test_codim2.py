@@ -1,0 +1,334 @@
+"""Two-parameter fold and Hopf curves and their codimension-2 points, against closed forms.
+
+References (benchmarks.md and closed forms derived in the docstrings of the fixtures): the cusp
+and Bogdanov-Takens normal forms, the Brusselator Hopf curve, a Bautin normal form seen through
+a nonlinear change of coordinates, and decoupled products that put a zero-Hopf and a double-Hopf
+point at known places. Every curve goes through :func:`assert_curve_consistent`.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_normal_forms import bautin, bautin3, bautin_jac, brusselator, brusselator_jac, warped
+
+from continuation._codim2 import Curve, continue_fold, continue_hopf
+from continuation._problem import Problem
+from continuation._results import SpecialPoint
+from continuation._settings import Settings
+from continuation._status import ContinuationError, Status
+
+SETTINGS = Settings(ds=0.01, ds_max=0.1)
+CODIM2 = {"CP", "BT", "ZH", "GH", "HH"}
+
+
+def assert_curve_consistent(curve: Curve, *, atol: float = 1e-8) -> None:
+    """Invariants every computed curve must satisfy."""
+    k = len(curve)
+    assert k >= 2, curve.message
+    n = curve.problem.n
+    assert curve.x.shape == (k, n) and curve.p.shape == (k, curve.problem.m)
+    assert curve.eigenvalues.shape == (k, n)
+    assert np.all(np.diff(curve.arclength) > 0)
+    for arr in (curve.x, curve.p, curve.arclength, curve.eigenvalues):
+        assert not arr.flags.writeable
+    i, j = curve.params
+    lo_i, hi_i = curve.bounds[0]
+    lo_j, hi_j = curve.bounds[1]
+    scale = 1e-12 * (1 + np.abs(curve.p))
+    assert np.all(curve.p[:, i] >= lo_i - scale[:, i]) and np.all(
+        curve.p[:, i] <= hi_i + scale[:, i]
+    )
+    assert np.all(curve.p[:, j] >= lo_j - scale[:, j]) and np.all(
+        curve.p[:, j] <= hi_j + scale[:, j]
+    )
+    others = [c for c in range(curve.problem.m) if c not in curve.params]
+    assert np.all(curve.p[:, others] == curve.p[0, others])
+    for x, p, ev in zip(curve.x, curve.p, curve.eigenvalues, strict=True):
+        assert np.max(np.abs(curve.problem.rhs(x, p))) < atol
+        scale_ev = max(1.0, float(np.max(np.abs(ev))))
+        if curve.kind == "LP":
+            assert np.min(np.abs(ev)) < 1e-6 * scale_ev  # a zero eigenvalue
+    if curve.kind == "HB":
+        hopf = curve.kappa > 0
+        for ev, kappa in zip(curve.eigenvalues, curve.kappa, strict=True):
+            # a pair with lambda^2 = -kappa: ±i omega, or ±sqrt(-kappa) at a neutral saddle
+            assert np.sort(np.abs(ev**2 + kappa))[1] < 1e-6 * max(1.0, abs(kappa))
+        assert np.allclose(curve.omega[hopf] ** 2, curve.kappa[hopf], rtol=1e-12)
+        assert np.all(np.isfinite(curve.l1[hopf])) and np.all(np.isnan(curve.l1[~hopf]))
+    kinds = [s.kind for s in curve.special_points]
+    assert kinds[0] == "EP" and kinds[-1] == "EP" and kinds.count("EP") == 2
+    for s in curve.special_points[1:-1]:
+        assert s.kind in CODIM2
+        assert s.converged, s
+        lo, hi = s.bracket
+        assert curve.arclength[s.index] == lo and curve.arclength[s.index + 1] == hi
+        assert np.max(np.abs(curve.problem.rhs(s.x, s.p))) < atol
+    labels = [s.label for s in curve.special_points]
+    assert len(set(labels)) == len(labels)
+    json.dumps(curve.to_dict())
+
+
+def interior(curve: Curve) -> list[SpecialPoint]:
+    return list(curve.special_points[1:-1])
+
+
+# -- cusp ---------------------------------------------------------------------------------------
+def cusp(x, p):
+    return np.array([p[0] + p[1] * x[0] - x[0] ** 3])
+
+
+def cusp_jac(x, p):
+    return np.array([[p[1] - 3 * x[0] ** 2]])
+
+
+@pytest.mark.parametrize("direction", ["both", "forward", "backward"])
+@pytest.mark.parametrize("perturb", [0.0, 2e-3])
+def test_cusp_fold_curve(direction, perturb):
+    """Fold curve b1 = ∓(2/(3√3)) b2^(3/2) through the cusp (0, 0) with c = -1."""
+    x0 = -1 / np.sqrt(3) + perturb
+    p0 = [2 / (3 * np.sqrt(3)) + perturb, 1.0 - perturb]
+    prob = Problem(cusp, [x0], p0, jac=cusp_jac)
+    lp = SpecialPoint("LP", 0, [x0], p0, converged=False)
+    curve = continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 1.5)], SETTINGS, direction=direction)
+    assert_curve_consistent(curve, atol=1e-10)
+    b1, b2, x = curve.p[:, 0], curve.p[:, 1], curve.x[:, 0]
+    # Exact fold curve, parametrised by the state: b2 = 3 x^2, b1 = -2 x^3 (|b1| = 2/(3√3) b2^1.5).
+    assert np.max(np.abs(b2 - 3 * x**2)) < 1e-8
+    assert np.max(np.abs(b1 + 2 * x**3)) < 1e-8
+    assert np.max(np.abs(b1**2 - 4 / 27 * b2**3)) < 1e-8
+    pts = interior(curve)
+    if direction == "forward":  # from x < 0 with b2 increasing: away from the cusp
+        assert curve.p[-1, 1] == pytest.approx(1.5) and pts == []
+        return
+    assert [s.kind for s in pts] == ["CP"]  # no spurious extra fold or BT at the cusp
+    cp = pts[0]
+    assert np.max(np.abs(cp.p[:2])) < 1e-6 and abs(cp.x[0]) < 1e-6
+    assert cp.data["c"] == pytest.approx(-1.0, abs=1e-6)
+    assert curve.status is Status.REACHED_BOUND
+
+
+# -- Bogdanov-Takens ------------------------------------------------------------------------------
+def bt(x, p):
+    b1, b2, s = p
+    return np.array([x[1], b1 + b2 * x[0] + x[0] ** 2 + s * x[0] * x[1]])
+
+
+def bt_jac(x, p):
+    _, b2, s = p
+    return np.array([[0.0, 1.0], [b2 + 2 * x[0] + s * x[1], s * x[0]]])
+
+
+def check_bt(point: SpecialPoint, s: float) -> None:
+    assert point.kind == "BT" and point.converged
+    assert np.max(np.abs(point.p[:2])) < 1e-6 and np.max(np.abs(point.x)) < 1e-6
+    a, b = point.data["a"], point.data["b"]
+    assert abs(abs(a) - 1) < 1e-6 and abs(abs(b) - 1) < 1e-6 and abs(a * b - s) < 1e-6
+
+
+@pytest.mark.parametrize("with_jac", [True, False])
+@pytest.mark.parametrize("s", [1.0, -1.0])
+def test_bt_fold_curve(s, with_jac):
+    b2 = -0.6
+    x0, p0 = [-b2 / 2 + 1e-3, 1e-3], [b2**2 / 4 - 1e-3, b2, s]  # perturbed start
+    prob = Problem(bt, x0, p0, jac=bt_jac if with_jac else None)
+    curve = continue_fold(
+        prob, SpecialPoint("LP", 0, x0, p0, False), (0, 1), [(-1, 1), (-1, 1)], SETTINGS
+    )
+    assert_curve_consistent(curve)
+    b1, b2s = curve.p[:, 0], curve.p[:, 1]
+    assert np.max(np.abs(b1 - b2s**2 / 4)) < 1e-8
+    assert np.max(np.abs(curve.x[:, 0] + b2s / 2)) < 1e-8 and np.max(np.abs(curve.x[:, 1])) < 1e-8
+    assert b2s.min() == pytest.approx(-1.0) and b2s.max() == pytest.approx(1.0)
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["BT"]  # detected on the fold curve too
+    check_bt(pts[0], s)
+
+
+@pytest.mark.parametrize("with_jac", [True, False])
+@pytest.mark.parametrize("s", [1.0, -1.0])
+def test_bt_hopf_curve(s, with_jac):
+    b2 = -0.5
+    x0, p0 = [1e-3, -1e-3], [2e-3, b2, s]
+    prob = Problem(bt, x0, p0, jac=bt_jac if with_jac else None)
+    hb = SpecialPoint("HB", 0, x0, p0, False, data={"omega": np.sqrt(-b2) * 1.01})
+    curve = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-1, 0.5)], SETTINGS)
+    assert_curve_consistent(curve)
+    assert np.max(np.abs(curve.p[:, 0])) < 1e-8 and np.max(np.abs(curve.x)) < 1e-8
+    hopf = curve.kappa > 0
+    assert np.all(hopf == (curve.p[:, 1] < 0))
+    assert np.max(np.abs(curve.omega[hopf] - np.sqrt(-curve.p[hopf, 1]))) < 1e-8
+    assert np.all(np.sign(curve.l1[hopf]) == s)
+    # Beyond BT the curve is a neutral saddle: kappa = -b2.
+    assert np.max(np.abs(curve.kappa + curve.p[:, 1])) < 1e-8
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["BT"]  # and no spurious LP or GH along the curve
+    check_bt(pts[0], s)
+
+
+# -- Brusselator --------------------------------------------------------------------------------
+@pytest.mark.parametrize("with_jac", [True, False])
+def test_brusselator_hopf_curve_has_no_codim2_point(with_jac):
+    A = 1.3
+    x0, p0 = [A, (1 + A * A) / A], [A, 1 + A * A]
+    prob = Problem(brusselator, x0, p0, jac=brusselator_jac if with_jac else None)
+    hb = SpecialPoint("HB", 0, x0, p0, True, data={"omega": A})
+    curve = continue_hopf(
+        prob, hb, (0, 1), [(0.1, 5.0), (0.0, 30.0)], Settings(ds=0.01, ds_max=0.5)
+    )
+    assert_curve_consistent(curve)
+    A_, B_ = curve.p[:, 0], curve.p[:, 1]
+    assert np.max(np.abs(B_ - 1 - A_**2)) < 1e-7
+    assert np.max(np.abs(curve.omega - A_)) < 1e-7
+    l1_ref = -(A_**2 + 2) / (2 * A_ * (2 * A_**2 + 1))
+    assert np.max(np.abs(curve.l1 - l1_ref) / np.abs(l1_ref)) < 1e-6
+    assert A_.min() == pytest.approx(0.1, abs=1e-12) and A_.max() == pytest.approx(5.0, abs=1e-12)
+    assert interior(curve) == []  # negative test: no codimension-2 point for A in (0.1, 5)
+    assert curve.status is Status.REACHED_BOUND
+
+
+# -- Bautin (generalised Hopf) --------------------------------------------------------------------
+@pytest.mark.parametrize("s", [-1.0, 1.0])
+def test_bautin_gh_point_warped(s):
+    """r' = r (b1 + b2 r^2 + s r^4), theta' = w + g r^2, warped into R^3 (no analytic Jacobian).
+
+    Hopf curve b1 = 0; l1 = 2 b2 / w along it; GH at b2 = 0 with l2 = 4 s / w.
+    """
+    omega = 1.2
+    p0 = [0.0, 0.3, s, omega, 0.5]
+    prob = Problem(warped(bautin3), np.zeros(3), p0)
+    hb = SpecialPoint("HB", 0, np.zeros(3), p0, True)
+    curve = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-0.5, 0.5)], Settings(ds=0.01, ds_max=0.5))
+    assert_curve_consistent(curve)
+    assert np.max(np.abs(curve.p[:, 0])) < 1e-8
+    assert np.max(np.abs(curve.omega - omega)) < 1e-8
+    assert np.max(np.abs(curve.l1 - 2 * curve.p[:, 1] / omega)) < 1e-6
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["GH"]
+    gh = pts[0]
+    assert abs(gh.p[1]) < 1e-6 and abs(gh.p[0]) < 1e-8
+    assert gh.data["omega"] == pytest.approx(omega, rel=1e-8)
+    # Measured 2e-5 relative here (fifth derivatives of a strongly warped field, see
+    # _normal_forms); 1e-4 is the stated accuracy for this field.
+    assert gh.data["l2"] == pytest.approx(4 * s / omega, rel=1e-4)
+
+
+def test_bautin_gh_point_analytic_jacobian():
+    omega, s = 0.8, -2.0
+    p0 = [0.0, -0.2, s, omega, -0.3]
+    prob = Problem(bautin, np.zeros(2), p0, jac=bautin_jac)
+    curve = continue_hopf(
+        prob, SpecialPoint("HB", 0, np.zeros(2), p0, True), (0, 1), [(-1, 1), (-0.4, 0.4)], SETTINGS
+    )
+    assert_curve_consistent(curve)
+    (gh,) = interior(curve)
+    assert gh.kind == "GH" and abs(gh.p[1]) < 1e-8
+    assert gh.data["l2"] == pytest.approx(4 * s / omega, rel=1e-6)
+
+
+# -- zero-Hopf and double-Hopf --------------------------------------------------------------------
+def zero_hopf(z, p):
+    """x' = b1 - x^2 and a Hopf oscillator (w = 1.5) with mu = b2 + x.
+
+    Fold curve: b1 = 0, x = 0, ZH at b2 = 0. Hopf curve: mu = 0 on x = ±sqrt(b1), i.e.
+    (b1, b2) = (x^2, -x), ZH at (0, 0) where it touches the fold curve.
+    """
+    x, u, v = z
+    b1, b2 = p
+    mu, r2 = b2 + x, u * u + v * v
+    return np.array([b1 - x * x, mu * u - 1.5 * v - u * r2, 1.5 * u + mu * v - v * r2])
+
+
+def double_hopf(z, p):
+    """Two Hopf oscillators, w1 = 1 (mu = b1) and w2 = sqrt(2) (mu = b2): HH at (0, 0)."""
+    u1, v1, u2, v2 = z
+    b1, b2 = p
+    r1, r2, w2 = u1 * u1 + v1 * v1, u2 * u2 + v2 * v2, np.sqrt(2.0)
+    return np.array(
+        [
+            b1 * u1 - v1 - u1 * r1,
+            u1 + b1 * v1 - v1 * r1,
+            b2 * u2 - w2 * v2 - u2 * r2,
+            w2 * u2 + b2 * v2 - v2 * r2,
+        ]
+    )
+
+
+def test_zero_hopf_on_fold_curve():
+    prob = Problem(zero_hopf, [0.0, 0.0, 0.0], [0.0, -0.3])
+    lp = SpecialPoint("LP", 0, [1e-3, 0.0, 0.0], [1e-3, -0.3], False)
+    curve = continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 1)], SETTINGS)
+    assert_curve_consistent(curve)
+    assert np.max(np.abs(curve.p[:, 0])) < 1e-8 and np.max(np.abs(curve.x)) < 1e-8
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["ZH"]  # not BT, not HH
+    assert abs(pts[0].p[1]) < 1e-6 and pts[0].data["omega"] == pytest.approx(1.5, rel=1e-8)
+    assert pts[0].unstable_change in ((0, 2), (2, 0))
+
+
+def test_zero_hopf_on_hopf_curve():
+    prob = Problem(zero_hopf, [0.3, 0.0, 0.0], [0.09, -0.3])
+    hb = SpecialPoint("HB", 0, [0.3, 0.0, 0.0], [0.09, -0.3], True, data={"omega": 1.5})
+    curve = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-1.5, 1.5)], SETTINGS)
+    assert_curve_consistent(curve)
+    x = curve.x[:, 0]
+    assert np.max(np.abs(curve.p[:, 0] - x**2)) < 1e-8 and np.max(np.abs(curve.p[:, 1] + x)) < 1e-8
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["ZH"]  # distinguished from HH and from BT
+    assert np.max(np.abs(pts[0].p)) < 1e-6 and pts[0].data["omega"] == pytest.approx(1.5)
+
+
+def test_double_hopf():
+    prob = Problem(double_hopf, np.zeros(4), [0.0, -0.4])
+    hb = SpecialPoint("HB", 0, np.zeros(4), [0.0, -0.4], True, data={"omega": 1.0})
+    curve = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-1, 1)], SETTINGS)
+    assert_curve_consistent(curve)
+    assert np.max(np.abs(curve.p[:, 0])) < 1e-8 and np.max(np.abs(curve.omega - 1)) < 1e-8
+    pts = interior(curve)
+    assert [p.kind for p in pts] == ["HH"]  # AUTO reports this as ZH
+    hh = pts[0]
+    assert abs(hh.p[1]) < 1e-6
+    assert hh.data["omega1"] == pytest.approx(1.0) and hh.data["omega2"] == pytest.approx(
+        np.sqrt(2)
+    )
+
+
+# -- statuses, limits and input checks ------------------------------------------------------------
+def test_max_steps_and_newton_failure_are_statuses():
+    prob = Problem(cusp, [-1 / np.sqrt(3)], [2 / (3 * np.sqrt(3)), 1.0])
+    lp = SpecialPoint("LP", 0, prob.x0, prob.p0, True)
+    curve = continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 2)], SETTINGS.replace(max_steps=4))
+    assert curve.status is Status.MAX_STEPS and len(curve) == 9
+    assert "maximum" in curve.message
+
+    def no_fold(x, p):  # f_x = exp(x) never vanishes: the fold system has no solution
+        return np.array([p[0] + np.exp(x[0]) + p[1]])
+
+    prob = Problem(no_fold, [0.0], [-1.0, 0.0])
+    curve = continue_fold(
+        prob, SpecialPoint("LP", 0, [0.0], [-1.0, 0.0], False), (0, 1), [(-5, 5), (-5, 5)]
+    )
+    assert curve.status is Status.NEWTON_FAILED and not curve.success and len(curve) == 0
+    assert "did not converge" in curve.message
+
+
+def test_bad_input():
+    prob = Problem(cusp, [0.0], [0.0, 0.0])
+    lp = SpecialPoint("LP", 0, [0.0], [0.0, 0.0], True)
+    hb = SpecialPoint("HB", 0, [0.0], [0.0, 0.0], True)
+    with pytest.raises(ContinuationError, match="kind 'LP'"):
+        continue_fold(prob, hb, (0, 1), [(-1, 1), (-1, 1)])
+    with pytest.raises(ContinuationError, match="kind 'HB'"):
+        continue_hopf(prob, lp, (0, 1), [(-1, 1), (-1, 1)])
+    with pytest.raises(ContinuationError, match="lo < hi"):
+        continue_fold(prob, lp, (0, 1), [(1, -1), (-1, 1)])
+    with pytest.raises(ContinuationError, match="outside its bounds"):
+        continue_fold(prob, lp, (0, 1), [(0.5, 1), (-1, 1)])
+    with pytest.raises(ContinuationError, match="two different"):
+        continue_fold(prob, lp, (0, 0), [(-1, 1), (-1, 1)])
+    with pytest.raises(ContinuationError, match="direction"):
+        continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 1)], direction="up")
+    with pytest.raises(ContinuationError, match="unknown parameter"):
+        continue_fold(prob, lp, ("p0", "nope"), [(-1, 1), (-1, 1)])
