@@ -54,7 +54,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from .parameters import ParameterError
 
@@ -705,6 +704,9 @@ def _periodic(
     min_prominence: float,
 ) -> dict[str, Any] | str:
     """Limit-cycle test; returns the cycle figures, or a string saying why it is not one."""
+    # Imported here: scipy.signal costs ~0.7 s to import, which every CLI start would pay.
+    from scipy.signal import find_peaks
+
     y = data[cycle_channel]
     rng = float(np.ptp(y))
     if rng == 0.0:
