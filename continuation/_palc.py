@@ -496,10 +496,17 @@ def continue_curve(
             t = -t
     t = direction * t / _wnorm(t, w)
     y_ref = y0.copy()
-    start = bordered_newton(
-        residual, jacobian, y0, w * t, lambda y: float(np.sum(w * t * (y - y_ref))), tol,
-        max_iter, counters,
-    )  # fmt: skip
+    G0 = np.asarray(residual(y0), dtype=float)
+    counters.n_residual += 1
+    g0 = float(np.max(np.abs(G0))) if G0.size else 0.0
+    if np.isfinite(g0) and g0 <= tol:
+        # Already on the curve (e.g. corrected by the caller): keep the point bit for bit.
+        start = NewtonResult(y0, True, 0, g0, None, 0.0)
+    else:
+        start = bordered_newton(
+            residual, jacobian, y0, w * t, lambda y: float(np.sum(w * t * (y - y_ref))), tol,
+            max_iter, counters,
+        )  # fmt: skip
     if not start.converged:
         return finish(
             [], [], [], Status.NEWTON_FAILED,
@@ -616,6 +623,9 @@ def _land(
     )  # fmt: skip
     if not res.converged:
         return None
+    # The fixed component is exact up to rounding after Newton; make it bit-exact so that
+    # "the run ended on the bound" is an equality (the residual changes by O(eps)).
+    res.y[comp] = value
     try:
         J = jacobian(res.y)
         counters.n_jacobian += 1

@@ -93,7 +93,9 @@ def hopf_normal_form(mu: float, omega: float, sigma: float) -> Problem:
     return Problem(f, [0.0, 0.0], [mu, omega, sigma], names=("mu", "omega", "sigma"))
 
 
-def bratu(N: int, *, sparse: bool = True, jac: bool = True, lam: float = 0.0) -> Problem:
+def bratu(
+    N: int, *, sparse: bool = True, jac: bool = True, lam: float = 0.0, u0: float = 0.0
+) -> Problem:
     """Bratu-Gelfand u'' + lam e^u = 0, u(0) = u(1) = 0, N interior nodes, p = (lam,)."""
     h = 1.0 / (N + 1)
     off = np.full(N - 1, 1.0 / h**2)
@@ -110,7 +112,7 @@ def bratu(N: int, *, sparse: bool = True, jac: bool = True, lam: float = 0.0) ->
         return np.exp(u)[:, None]
 
     return Problem(
-        f, np.zeros(N), [lam], jac=J if jac else None, dfdp=dfdp if jac else None, names=("lam",)
+        f, np.full(N, u0), [lam], jac=J if jac else None, dfdp=dfdp if jac else None, names=("lam",)
     )
 
 

@@ -254,3 +254,25 @@ def test_branch_is_immutable_and_exports() -> None:
     # the start point is inside and the arclength runs through it
     assert 0 < br.start_index < len(br) - 1
     assert br.param_values[br.start_index] == pytest.approx(1.5, abs=1e-12)
+
+
+def test_isola_closes_with_two_folds() -> None:
+    # x' = 1 - x^2 - p^2: the equilibria form the unit circle in (x, p), an isola with folds at
+    # p = ±1 (x = 0); the upper half (x > 0) is stable, the lower half unstable.
+    prob = Problem(lambda x, p: np.array([1.0 - x[0] ** 2 - p[0] ** 2]), [0.8], [0.6])
+    steps: list[tuple[int, float]] = []
+    br = continue_equilibria(
+        prob, 0, (-2.0, 2.0), Settings(ds_max=0.1), progress=lambda k, pv: steps.append((k, pv))
+    )
+    assert_branch_consistent(br)
+    assert br.status is Status.CLOSED_LOOP
+    np.testing.assert_allclose(br.x[-1], br.x[0], atol=1e-14)
+    np.testing.assert_allclose(br.x[:, 0] ** 2 + br.param_values**2, 1.0, atol=1e-10)
+    lps = br.points("LP")
+    assert len(lps) == 2
+    np.testing.assert_allclose(sorted(lp.p[0] for lp in lps), [-1.0, 1.0], atol=1e-10)
+    np.testing.assert_allclose([lp.x[0] for lp in lps], 0.0, atol=1e-10)
+    np.testing.assert_array_equal(br.stable, br.x[:, 0] > 0)
+    # the progress callback saw every accepted step, with the parameter value
+    assert [k for k, _ in steps] == list(range(1, len(steps) + 1))
+    assert len(steps) == len(br) - 2  # all but the start and the closing point

@@ -1,0 +1,131 @@
+"""Bad input raises ContinuationError naming the field and echoing the value."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from benchmark_problems import brusselator, lorenz
+
+from continuation import (
+    ContinuationError,
+    Event,
+    Problem,
+    Settings,
+    Status,
+    continue_equilibria,
+)
+
+
+def linear(x, p):
+    return np.array([p[0] - x[0], -x[1]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"ds": 0.0}, r"ds"),
+        ({"ds": float("nan")}, r"Settings.ds must be a finite number, got nan"),
+        ({"ds_min": -1.0}, r"Settings.ds_min must be > 0, got -1.0"),
+        ({"ds": 1.0, "ds_max": 0.5}, r"ds=1.0, ds_max=0.5"),
+        ({"max_steps": 0}, r"Settings.max_steps must be an integer >= 1, got 0"),
+        ({"max_steps": 2.5}, r"got 2.5"),
+        ({"newton_tol": -1e-10}, r"Settings.newton_tol must be > 0, got -1e-10"),
+        ({"newton_max_iter": 0}, r"newton_max_iter .* got 0"),
+        ({"step_increase": 0.9}, r"step_increase must be >= 1, got 0.9"),
+        ({"step_decrease": 1.5}, r"step_decrease must be in \(0, 1\), got 1.5"),
+        ({"locate_tol": 0.0}, r"locate_tol must be > 0, got 0.0"),
+        ({"stability_tol": -1.0}, r"stability_tol must be > 0, got -1.0"),
+        ({"dense_eig_max_n": 0}, r"dense_eig_max_n must be an integer >= 1, got 0"),
+        ({"n_sparse_eigs": -3}, r"n_sparse_eigs must be an integer >= 1, got -3"),
+        ({"ds_max": "big"}, r"Settings.ds_max must be a finite number, got 'big'"),
+        ({"neutral_saddle_tol": float("inf")}, r"neutral_saddle_tol .* got inf"),
+    ],
+)
+def test_bad_settings(kwargs, match) -> None:
+    with pytest.raises(ContinuationError, match=match):
+        Settings(**kwargs)
+
+
+def test_settings_replace_validates() -> None:
+    s = Settings()
+    assert s.replace(ds=0.05).ds == 0.05
+    with pytest.raises(ContinuationError, match="got -2"):
+        s.replace(newton_max_iter=-2)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: Problem(linear, [[0.0, 0.0]], [1.0]), r"x0 must be a non-empty 1-D array"),
+        (lambda: Problem(linear, [], [1.0]), r"x0 must be a non-empty 1-D array"),
+        (lambda: Problem(linear, [0.0, 0.0], [np.nan]), r"p0 must be finite, got \[nan\]"),
+        (lambda: Problem(linear, [0.0, np.inf], [1.0]), r"x0 must be finite"),
+        (lambda: Problem(lambda x, p: x[:1], [0.0, 0.0], [1.0]), r"returned shape \(1,\)"),
+        (lambda: Problem(lambda x, p: x * np.nan, [0.0, 0.0], [1.0]), r"not finite"),
+        (lambda: Problem(linear, [0.0, 0.0], [1.0], names=("a", "b")), r"names has 2 entries"),
+        (lambda: Problem(42, [0.0], [1.0]), r"f must be callable, got int"),
+    ],
+)
+def test_bad_problem(make, match) -> None:
+    with pytest.raises(ContinuationError, match=match):
+        make()
+
+
+def test_bad_continuation_input() -> None:
+    prob = brusselator(1.0, 1.5)
+    with pytest.raises(ContinuationError, match=r"B = 1.5 is outside the bounds \[2.0, 3.0\]"):
+        continue_equilibria(prob, "B", (2.0, 3.0))
+    with pytest.raises(ContinuationError, match=r"lo < hi, got \(3.0, 1.0\)"):
+        continue_equilibria(prob, "B", (3.0, 1.0))
+    with pytest.raises(ContinuationError, match=r"bounds must be a pair"):
+        continue_equilibria(prob, "B", 2.0)
+    with pytest.raises(ContinuationError, match=r"unknown parameter 'C'"):
+        continue_equilibria(prob, "C", (0.0, 3.0))
+    with pytest.raises(ContinuationError, match=r"parameter index 5 outside \[0, 1\]"):
+        continue_equilibria(prob, 5, (0.0, 3.0))
+    with pytest.raises(ContinuationError, match=r"direction must be .* got 'up'"):
+        continue_equilibria(prob, "B", (0.0, 3.0), direction="up")
+    with pytest.raises(ContinuationError, match=r"state_bounds must be 2 pairs"):
+        continue_equilibria(prob, "B", (0.0, 3.0), state_bounds=[(0.0, 1.0)])
+    with pytest.raises(ContinuationError, match=r"settings must be a Settings, got dict"):
+        continue_equilibria(prob, "B", (0.0, 3.0), settings={"ds": 0.1})
+    with pytest.raises(ContinuationError, match=r"events must be Event objects"):
+        continue_equilibria(prob, "B", (0.0, 3.0), events=[lambda x, p: 0.0])
+    with pytest.raises(ContinuationError, match=r"built-in kind"):
+        Event(lambda x, p: 0.0, "HB")
+    with pytest.raises(ContinuationError, match=r"identifier, got 'a b'"):
+        Event(lambda x, p: 0.0, "a b")
+
+
+def test_start_point_that_does_not_converge() -> None:
+    prob = Problem(lambda x, p: np.array([x[0] ** 2 + p[0]]), [0.5], [1.0])
+    with pytest.raises(ContinuationError, match=r"start point did not converge at fixed p0 = 1"):
+        continue_equilibria(prob, 0, (0.0, 2.0))
+
+
+def test_wrong_jacobian_shape_and_wrong_length_mid_run() -> None:
+    bad_jac = Problem(linear, [1.0, 0.0], [1.0], jac=lambda x, p: np.eye(3))
+    with pytest.raises(ContinuationError, match=r"jac\(x, p\) returned shape \(3, 3\)"):
+        continue_equilibria(bad_jac, 0, (0.0, 2.0))
+
+    def changing(x, p):  # the right length at the start, the wrong one beyond p = 1.2
+        return linear(x, p) if p[0] <= 1.2 else np.zeros(3)
+
+    prob = Problem(changing, [1.0, 0.0], [1.0])
+    with pytest.raises(ContinuationError, match=r"returned shape \(3,\), expected \(2,\)"):
+        continue_equilibria(prob, 0, (0.0, 2.0))
+
+
+def test_start_on_a_bound_goes_inward() -> None:
+    prob = lorenz(r=0.0)
+    br = continue_equilibria(prob, "r", (0.0, 2.0), Settings(ds_max=0.2))
+    assert br.start_index == 0 and br.param_values[0] == 0.0 and br.param_values[-1] == 2.0
+    assert br.status is Status.REACHED_BOUND
+    up = continue_equilibria(lorenz(r=2.0), "r", (0.0, 2.0), Settings(ds_max=0.2))
+    # one direction only: the branch is ordered from its start
+    assert up.param_values[0] == 2.0 and up.param_values[-1] == 0.0
+    assert up.start_index == 0 and np.all(np.diff(up.param_values) < 0)
+    # Forward from the upper bound: nothing to do, one point, on the bound.
+    one = continue_equilibria(lorenz(r=2.0), "r", (0.0, 2.0), direction="forward")
+    assert len(one) == 1 and one.status is Status.REACHED_BOUND
+    assert [sp.kind for sp in one.special_points] == ["EP"]
