@@ -44,3 +44,32 @@ __all__ += [
     "classify",
     "settled",
 ]
+
+# -- constitutive laws and the ground model (reduced_model/laws.py, reduced_model/model.py) -----
+from . import laws  # noqa: E402
+from .model import (  # noqa: E402
+    FULL_STATES,
+    OUTPUT_NAMES,
+    REDUCED_STATES,
+    EquilibriumResult,
+    GroundModel,
+    TrimError,
+    TrimResult,
+    VectorField,
+    mirror_state,
+    state_index,
+)
+
+__all__ += [
+    "FULL_STATES",
+    "OUTPUT_NAMES",
+    "REDUCED_STATES",
+    "EquilibriumResult",
+    "GroundModel",
+    "TrimError",
+    "TrimResult",
+    "VectorField",
+    "laws",
+    "mirror_state",
+    "state_index",
+]
