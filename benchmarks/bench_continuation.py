@@ -1,0 +1,149 @@
+"""Speed and work counters of the continuation engine on the benchmark problems.
+
+Run: ``.venv/bin/python benchmarks/bench_continuation.py [section ...]``
+
+Each section is one function ``bench_<name>() -> list[Row]`` registered in ``SECTIONS``
+(equilibria here; fold/Hopf curves and cycles add their own functions and registry entries
+below the marked lines). Every section times a run against a baseline computed in the same
+process (e.g. analytic vs finite-difference Jacobian, sparse vs dense LU) and prints the ratio,
+so results are comparable across machines.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from continuation import Problem, Settings, continue_equilibria, switch_branch
+
+
+@dataclass(frozen=True)
+class Row:
+    """One timed run."""
+
+    problem: str
+    variant: str
+    wall_time: float
+    points: int
+    nfev: int
+    njev: int
+    newton_iterations: int
+    rejected_steps: int
+    special: str
+    baseline: str = ""
+
+
+def _row(problem: str, variant: str, br, t0: float, baseline: str = "") -> Row:
+    return Row(
+        problem,
+        variant,
+        time.perf_counter() - t0,
+        len(br),
+        br.nfev,
+        br.njev,
+        br.newton_iterations,
+        br.rejected_steps,
+        " ".join(f"{p.label}@{p.p[br.param]:.10g}" for p in br.special_points if p.kind != "EP"),
+        baseline,
+    )
+
+
+# -- problems ---------------------------------------------------------------------------------
+def _lorenz(jac: bool) -> Problem:
+    def f(x, p):
+        r, b, s = p
+        return np.array([s * (x[1] - x[0]), r * x[0] - x[1] - x[0] * x[2], x[0] * x[1] - b * x[2]])
+
+    def J(x, p):
+        r, b, s = p
+        return np.array([[-s, s, 0.0], [r - x[2], -1.0, -x[0]], [x[1], x[0], -b]])
+
+    return Problem(f, np.zeros(3), [0.5, 8.0 / 3.0, 10.0], jac=J if jac else None)
+
+
+def _bratu(N: int, mode: str) -> Problem:
+    h = 1.0 / (N + 1)
+    off = np.full(N - 1, 1.0 / h**2)
+
+    def f(u, p):
+        up = np.concatenate([[0.0], u, [0.0]])
+        return (up[2:] - 2.0 * up[1:-1] + up[:-2]) / h**2 + p[0] * np.exp(u)
+
+    def J(u, p):
+        M = sp.diags([off, -2.0 / h**2 + p[0] * np.exp(u), off], [-1, 0, 1], format="csc")
+        return M if mode == "sparse" else M.toarray()
+
+    return Problem(f, np.zeros(N), [0.0], jac=None if mode == "fd" else J)
+
+
+# -- equilibria sections ------------------------------------------------------------------------
+def bench_lorenz_equilibria() -> list[Row]:
+    """Trivial branch with BP at r = 1, switch to C±, two HB at r = 470/19."""
+    rows = []
+    for jac in (True, False):
+        t0 = time.perf_counter()
+        trivial = continue_equilibria(_lorenz(jac), 0, (0.0, 30.0), Settings(ds_max=0.5))
+        variant = "analytic jac" if jac else "FD jac"
+        rows.append(_row("lorenz trivial", variant, trivial, t0, "" if jac else "analytic jac"))
+        t0 = time.perf_counter()
+        cpm = switch_branch(trivial, "BP1")
+        rows.append(_row("lorenz C±", variant, cpm, t0, "" if jac else "analytic jac"))
+    return rows
+
+
+def bench_bratu50() -> list[Row]:
+    """Bratu N = 50 round the fold: sparse SuperLU vs dense LU vs finite differences."""
+    rows = []
+    for mode in ("dense", "sparse", "fd"):
+        t0 = time.perf_counter()
+        br = continue_equilibria(
+            _bratu(50, mode), 0, (0.0, 4.0), Settings(ds_max=0.3), state_bounds=[(-1.0, 3.0)] * 50
+        )
+        rows.append(_row("bratu N=50", mode, br, t0, "" if mode == "dense" else "dense"))
+    return rows
+
+
+# Fold/Hopf curve and cycle sections are added below this line by their modules' authors.
+
+SECTIONS: dict[str, Callable[[], list[Row]]] = {
+    "lorenz_equilibria": bench_lorenz_equilibria,
+    "bratu50": bench_bratu50,
+}
+
+
+def _print(rows: list[Row]) -> None:
+    times = {(r.problem, r.variant): r.wall_time for r in rows}
+    header = (
+        f"{'problem':<16} {'variant':<13} {'time [s]':>9} {'ratio':>6} {'pts':>5} {'nfev':>8} "
+        f"{'njev':>6} {'newton':>7} {'rej':>4}  special points"
+    )
+    print(header)
+    print("-" * len(header))
+    for r in rows:
+        base = times.get((r.problem, r.baseline))
+        ratio = f"{r.wall_time / base:6.2f}" if base else "  1.00"
+        print(
+            f"{r.problem:<16} {r.variant:<13} {r.wall_time:9.3f} {ratio} {r.points:5d} "
+            f"{r.nfev:8d} {r.njev:6d} {r.newton_iterations:7d} {r.rejected_steps:4d}  {r.special}"
+        )
+
+
+def main(argv: list[str]) -> int:
+    names = argv or list(SECTIONS)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        print(f"unknown sections {unknown}; known: {list(SECTIONS)}", file=sys.stderr)
+        return 2
+    for name in names:
+        print(f"\n== {name} ==")
+        _print(SECTIONS[name]())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
