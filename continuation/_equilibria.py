@@ -166,10 +166,27 @@ def _eigenvalues(A: Any, settings: Settings) -> np.ndarray:
             lam = spla.eigs(sp.csc_matrix(A), k=k, which="LR", return_eigenvectors=False)
         except spla.ArpackNoConvergence as exc:
             lam = exc.eigenvalues
+        lam = _complete_pairs(np.asarray(lam, dtype=complex), n)
         lam = np.concatenate([lam, np.full(n - lam.size, np.nan + 0j)])
     lam = np.asarray(lam, dtype=complex)
     order = np.argsort(-np.where(np.isfinite(lam.real), lam.real, -np.inf), kind="stable")
     return lam[order]
+
+
+def _complete_pairs(lam: np.ndarray, n: int) -> np.ndarray:
+    """Add the missing conjugates of a partial spectrum of a real matrix (at most ``n``).
+
+    ARPACK may return one member of a conjugate pair at the edge of the requested set; the
+    pair structure matters for the Hopf test, and the conjugate is an eigenvalue as well.
+    """
+    scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
+    tiny = 1e-13 * scale
+    lam = np.where(np.abs(lam.imag) <= tiny, lam.real + 0j, lam)
+    out = list(lam)
+    for z in lam:
+        if z.imag != 0.0 and not np.any(np.abs(lam - np.conj(z)) <= 1e-8 * scale):
+            out.append(np.conj(z))
+    return np.asarray(out[:n], dtype=complex)
 
 
 def _unstable_count(lam: np.ndarray, settings: Settings) -> int:
@@ -697,8 +714,9 @@ class _Analysis:
 
 
 def _sparse_eig_near(A: Any, mu: complex) -> tuple[np.ndarray, np.ndarray]:
-    w, V = spla.eigs(sp.csc_matrix(A), k=2, sigma=complex(0.0, abs(mu.imag)))
-    return w, V
+    """The eigenpair of a large sparse ``A`` nearest ``i Im(mu)`` (complex shift-invert)."""
+    M = sp.csc_matrix(A).astype(complex)
+    return spla.eigs(M, k=1, sigma=complex(0.0, abs(mu.imag)))
 
 
 def _first_lyapunov(ev: _Evaluator, x, p, omega, q, pvec) -> float:

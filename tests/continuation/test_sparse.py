@@ -5,10 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from benchmark_problems import BRATU, bratu
+from benchmark_problems import BRATU, LORENZ_L1, LORENZ_OMEGA, LORENZ_R_HOPF, bratu
 
 import continuation._palc as palc
-from continuation import Settings, Status, assert_branch_consistent, continue_equilibria
+from continuation import (
+    Problem,
+    Settings,
+    Status,
+    assert_branch_consistent,
+    continue_equilibria,
+    switch_branch,
+)
 from continuation._palc import Factorization
 
 
@@ -122,3 +129,43 @@ def test_factorization_determinant_sign_sparse_vs_dense() -> None:
         ref_sign, ref_log = np.linalg.slogdet(M)
         assert sign_d == ref_sign == sign_s
         assert log_d == pytest.approx(ref_log) and log_s == pytest.approx(ref_log)
+
+
+def lorenz_plus_modes(n_extra: int) -> Problem:
+    """Lorenz with ``n_extra`` decoupled stable modes x_k' = -k x_k, sparse Jacobian."""
+    rates = np.arange(1.0, n_extra + 1.0)
+
+    def f(x, p):
+        r, b, s = p
+        head = [s * (x[1] - x[0]), r * x[0] - x[1] - x[0] * x[2], x[0] * x[1] - b * x[2]]
+        return np.concatenate([head, -rates * x[3:]])
+
+    def J(x, p):
+        r, b, s = p
+        L = sp.csc_matrix([[-s, s, 0.0], [r - x[2], -1.0, -x[0]], [x[1], x[0], -b]])
+        return sp.block_diag([L, sp.diags(-rates)], format="csc")
+
+    return Problem(f, np.zeros(3 + n_extra), [0.5, 8.0 / 3.0, 10.0], jac=J)
+
+
+@pytest.mark.parametrize("arpack", [False, True], ids=["dense-eig", "arpack-eig"])
+def test_sparse_lorenz_bp_switch_and_hopf(arpack: bool) -> None:
+    # The BP and HB location, the adjoint and branch switching through the sparse path.
+    n_extra = 27
+    s = Settings(ds_max=0.5, dense_eig_max_n=10 if arpack else 200)
+    trivial = continue_equilibria(lorenz_plus_modes(n_extra), 0, (0.0, 30.0), s)
+    assert_branch_consistent(trivial)
+    (bp,) = trivial.points("BP")
+    assert bp.converged and abs(bp.p[0] - 1.0) < 1e-7
+    cpm = switch_branch(trivial, bp)
+    assert_branch_consistent(cpm)
+    np.testing.assert_allclose(cpm.x[:, 3:], 0.0, atol=1e-12)
+    hbs = cpm.points("HB")
+    assert len(hbs) == 2
+    for hb in hbs:
+        assert hb.converged
+        assert abs(hb.p[0] - LORENZ_R_HOPF) < 1e-7
+        assert abs(hb.data["omega"] - LORENZ_OMEGA) < 1e-8 * LORENZ_OMEGA
+        assert hb.data["l1"] == pytest.approx(LORENZ_L1, rel=1e-6)
+    if arpack:
+        assert np.all(np.isnan(cpm.eigenvalues[:, 8:]))
