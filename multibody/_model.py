@@ -1,0 +1,349 @@
+"""Build the Exudyn multibody model of the UAV: bodies, joints and force elements.
+
+Structure (exudyn_notes §1; frames in ``_frames``):
+
+* **Bodies** (Euler-parameter nodes): the fuselage and three pistons (piston + wheel, CG at the
+  axle). Masses and inertias from :func:`._mass.split_mass`, so that the five bodies carry exactly
+  the parameter set's mass, CG and inertia in the fully extended reference pose.
+* **Struts**: an ``ObjectJointGeneric`` per gear that leaves only the translation along the strut
+  axis (fuselage body z) free. The nose joint prescribes the steering rotation about the strut
+  axis through its ``offsetUserFunction`` (a real rotation of the nose piston).
+* **Oleo**: an ``ObjectConnectorSpringDamper`` from the strut top (fuselage) to the axle
+  (piston) whose ``springForceUserFunction`` evaluates the reduced model's oleo law at the
+  stroke s = -ΔL and stroke rate -ΔL̇.
+* **Tyres**: an ``ObjectConnectorRigidBodySpringDamper`` from a contact marker on each piston (R
+  below the axle) to the ground origin, whose user function computes the deflection and slip of
+  that point from the connector's own kinematics (``_contact``) and the reduced model's tyre laws.
+* **Aerodynamics, fin and tail**: one more rigid-body connector from the fuselage CG to ground,
+  returning body-axis force and moment from the reduced model's aerodynamic law.
+* **Thrust**: a body-fixed ``LoadForceVector`` on the thrust line; its magnitude is set by
+  :meth:`MultibodyModel.set_thrust` (the trim lives in ``_simulate``).
+* Gravity on every body.
+
+Nothing in here holds a parameter value: all numbers come from :class:`AircraftParameters`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import exudyn as exu
+import numpy as np
+from exudyn.itemInterface import (
+    LoadForceVector,
+    MarkerBodyPosition,
+    MarkerBodyRigid,
+    ObjectConnectorRigidBodySpringDamper,
+    ObjectConnectorSpringDamper,
+    ObjectGround,
+    ObjectJointGeneric,
+    SensorBody,
+    SensorObject,
+)
+from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+from reduced_model import AircraftParameters
+
+from . import _contact
+from ._frames import FLIP, rotation_to_exudyn, steer_to_exudyn
+from ._laws import GearLaws, Laws
+from ._mass import GEARS, MassSplit, split_mass, tyre_radius
+
+_ZERO6 = [[0.0] * 6 for _ in range(6)]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A straight-run initial pose in the reduced model's variables (SI units, rad).
+
+    ``height`` is the CG height above the runway (= -Z_g), ``strokes`` the strut strokes
+    (positive in compression), ``u`` the forward speed; everything else of the state is zero.
+    """
+
+    height: float
+    theta: float
+    strokes: tuple[float, float, float]
+    u: float
+
+
+class _Steering:
+    """Steering schedule read by the nose joint's offset function: 0 before t_step, then θ."""
+
+    __slots__ = ("angle", "t_step")
+
+    def __init__(self) -> None:
+        self.angle = 0.0
+        self.t_step = 0.0
+
+    def exudyn_angle(self, t: float) -> float:
+        return steer_to_exudyn(self.angle) if t >= self.t_step else 0.0
+
+
+class MultibodyModel:
+    """The assembled Exudyn system of one aircraft. Create with :func:`build_model`.
+
+    Exudyn objects are private; the public methods read and write the model in the reduced
+    model's conventions.
+    """
+
+    def __init__(self, params: AircraftParameters, pose: Pose) -> None:
+        self.params = params
+        self.mass: MassSplit = split_mass(params)
+        self.laws = Laws(params)
+        self.steering = _Steering()
+        self._build(pose)
+
+    # ------------------------------------------------------------------------------------------
+    def _build(self, pose: Pose) -> None:
+        p = self.params
+        ms = self.mass
+        self._SC = exu.SystemContainer()
+        mbs = self._SC.AddSystem()
+        self._mbs = mbs
+        gravity = [0.0, 0.0, -p.g]
+
+        A, cg, v0 = self._pose_frame(pose)
+        r_f = ms.fuselage_cg
+        self._fus = mbs.CreateRigidBody(
+            referencePosition=list(cg + A @ r_f),
+            referenceRotationMatrix=A.tolist(),
+            initialVelocity=list(v0),
+            inertia=RigidBodyInertia(ms.fuselage_mass, ms.fuselage_inertia),
+            gravity=gravity,
+            show=False,
+        )
+        ground = mbs.AddObject(ObjectGround())
+        m_ground = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0] * 3))
+
+        def on_fuselage(point: np.ndarray) -> list[float]:
+            """Fuselage-local position of a point given relative to the aircraft CG."""
+            return list(np.asarray(point, dtype=float) - r_f)
+
+        self._m_cg = mbs.AddMarker(
+            MarkerBodyRigid(bodyNumber=self._fus, localPosition=on_fuselage([0, 0, 0]))
+        )
+        m_thrust = mbs.AddMarker(
+            MarkerBodyRigid(
+                bodyNumber=self._fus, localPosition=on_fuselage(FLIP * [0.0, 0.0, p.z_T])
+            )
+        )
+        self._thrust = mbs.AddLoad(
+            LoadForceVector(markerNumber=m_thrust, loadVector=[0.0, 0.0, 0.0], bodyFixed=True)
+        )
+
+        self._pistons: dict[str, Any] = {}
+        self._oleos: dict[str, Any] = {}
+        self._tyres: dict[str, Any] = {}
+        self._strut_length: dict[str, float] = {}
+        for i, g in enumerate(GEARS):
+            axle0 = ms.axle[g]
+            s = pose.strokes[i]
+            axle = axle0 + np.array([0.0, 0.0, s])
+            piston = mbs.CreateRigidBody(
+                referencePosition=list(cg + A @ axle),
+                referenceRotationMatrix=A.tolist(),
+                initialVelocity=list(v0),
+                inertia=RigidBodyInertia(ms.piston_mass[g], ms.piston_inertia[g]),
+                gravity=gravity,
+                show=False,
+            )
+            self._pistons[g] = piston
+            m_joint_f = mbs.AddMarker(
+                MarkerBodyRigid(bodyNumber=self._fus, localPosition=on_fuselage(axle0))
+            )
+            m_joint_p = mbs.AddMarker(MarkerBodyRigid(bodyNumber=piston, localPosition=[0.0] * 3))
+            joint = ObjectJointGeneric(
+                markerNumbers=[m_joint_f, m_joint_p], constrainedAxes=[1, 1, 0, 1, 1, 1]
+            )
+            if g == "n":
+                steering = self.steering
+
+                def steer_offset(
+                    mbs: Any, t: float, itemNumber: int, pars: Any, steering: Any = steering
+                ) -> list[float]:
+                    return [0.0, 0.0, 0.0, 0.0, 0.0, steering.exudyn_angle(t)]
+
+                joint.offsetUserFunction = steer_offset
+            mbs.AddObject(joint)
+
+            # Oleo: strut top on the fuselage one strut length above the extended axle position.
+            L = -float(axle0[2])  # = z_i0; keeps the two spring points well apart
+            self._strut_length[g] = L
+            m_top = mbs.AddMarker(
+                MarkerBodyPosition(
+                    bodyNumber=self._fus, localPosition=on_fuselage(axle0 + np.array([0.0, 0.0, L]))
+                )
+            )
+            m_axle = mbs.AddMarker(MarkerBodyPosition(bodyNumber=piston, localPosition=[0.0] * 3))
+            self._oleos[g] = mbs.AddObject(
+                ObjectConnectorSpringDamper(
+                    markerNumbers=[m_top, m_axle],
+                    referenceLength=L,
+                    stiffness=0.0,
+                    damping=0.0,
+                    springForceUserFunction=_oleo_function(
+                        self.laws.gear(g), self._stroke_guard(g), p.K_st
+                    ),
+                )
+            )
+
+            # Tyre: contact marker R below the axle on the strut axis, connector to ground.
+            R = tyre_radius(p, g)
+            m_contact = mbs.AddMarker(
+                MarkerBodyRigid(bodyNumber=piston, localPosition=[0.0, 0.0, -R])
+            )
+            self._tyres[g] = mbs.AddObject(
+                ObjectConnectorRigidBodySpringDamper(
+                    markerNumbers=[m_contact, m_ground],
+                    stiffness=_ZERO6,
+                    damping=_ZERO6,
+                    useIntrinsicFormulation=False,
+                    springForceTorqueUserFunction=_tyre_function(self.laws.gear(g), R),
+                )
+            )
+
+        self._aero = mbs.AddObject(
+            ObjectConnectorRigidBodySpringDamper(
+                markerNumbers=[self._m_cg, m_ground],
+                stiffness=_ZERO6,
+                damping=_ZERO6,
+                useIntrinsicFormulation=False,
+                springForceTorqueUserFunction=_aero_function(self.laws),
+            )
+        )
+        self._add_sensors()
+        mbs.Assemble()
+
+    def _stroke_guard(self, g: str) -> float:
+        """Stroke beyond which the oleo law is continued linearly (see ``_oleo_function``)."""
+        gear = "n" if g == "n" else "m"
+        p = self.params
+        s_max = getattr(p, f"s_max_{gear}")
+        column = getattr(p, f"V_gas_{gear}") / getattr(p, f"A_a_{gear}")
+        return s_max + 0.5 * (column - s_max)
+
+    def _pose_frame(self, pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exudyn rotation matrix, CG position and velocity of a straight-run pose."""
+        ct, st = math.cos(pose.theta), math.sin(pose.theta)
+        C = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])  # C_gb at φ = ψ = 0
+        A = rotation_to_exudyn(C)
+        cg = np.array([0.0, 0.0, pose.height])
+        v0 = A @ np.array([pose.u, 0.0, 0.0])
+        return A, cg, v0
+
+    def _add_sensors(self) -> None:
+        mbs = self._mbs
+        r_cg = list(-self.mass.fuselage_cg)
+
+        def body(otype: Any, local: list[float] | None = None) -> Any:
+            return mbs.AddSensor(
+                SensorBody(
+                    bodyNumber=self._fus,
+                    localPosition=local if local is not None else [0.0] * 3,
+                    outputVariableType=otype,
+                    storeInternal=True,
+                    writeToFile=False,
+                )
+            )
+
+        def obj(item: Any, otype: Any) -> Any:
+            return mbs.AddSensor(
+                SensorObject(
+                    objectNumber=item,
+                    outputVariableType=otype,
+                    storeInternal=True,
+                    writeToFile=False,
+                )
+            )
+
+        OV = exu.OutputVariableType
+        self._s_pos = body(OV.Position, r_cg)
+        self._s_vel = body(OV.VelocityLocal, r_cg)
+        self._s_omega = body(OV.AngularVelocityLocal)
+        self._s_rot = body(OV.RotationMatrix)
+        self._s_oleo = {g: obj(self._oleos[g], OV.Distance) for g in GEARS}
+        self._s_tyre = {
+            g: tuple(
+                obj(self._tyres[g], t)
+                for t in (
+                    OV.DisplacementLocal,
+                    OV.Rotation,
+                    OV.VelocityLocal,
+                    OV.AngularVelocityLocal,
+                )
+            )
+            for g in GEARS
+        }
+
+    # -- reading and writing in reduced-model terms -------------------------------------------
+    def _position_nodes(self) -> list[Any]:
+        """Node numbers of all five bodies (for shifting the state along the runway)."""
+        bodies = [self._fus, *self._pistons.values()]
+        return [self._mbs.GetObject(b)["nodeNumber"] for b in bodies]
+
+    def set_thrust(self, thrust: float) -> None:
+        """Set the thrust magnitude F_t [N] (along body x, on the thrust line)."""
+        self._mbs.SetLoadParameter(self._thrust, "loadVector", [float(thrust), 0.0, 0.0])
+
+
+def _oleo_function(law: GearLaws, guard: float, stiffness: float) -> Any:
+    """Spring-damper user function: the oleo law at s = -ΔL, ṡ = -ΔL̇, returned as a tension.
+
+    Beyond ``guard`` (between s_max and the gas-column length, where the polytropic law is
+    singular) the force is continued linearly with the end-stop stiffness. Only Newton trial
+    iterates get there: the stop penalty keeps physical states below s_max.
+    """
+    oleo = law.oleo
+    f_guard = oleo(guard, 0.0, 0.0)
+
+    def springForce(mbs: Any, t: float, itemNumber: int, deltaL: float, deltaL_t: float,
+                    stiffness_: float, damping: float, force: float) -> float:  # fmt: skip
+        s = -deltaL
+        if s > guard:
+            return -(f_guard + stiffness * (s - guard) + (oleo(guard, -deltaL_t, 0.0) - f_guard))
+        return -oleo(s, -deltaL_t, 0.0)
+
+    return springForce
+
+
+def _tyre_function(law: GearLaws, radius: float) -> Any:
+    """Rigid-body connector user function of one tyre (body form, exudyn_notes §1.5)."""
+    vertical, side, rolling = law.vertical, law.side, law.rolling
+    contact = _contact.contact
+
+    def tyreForce(mbs: Any, t: float, itemNumber: int, displacement: Any, rotation: Any,
+                  velocity: Any, angularVelocity: Any, stiffness: Any, damping: Any, rotJ0: Any,
+                  rotJ1: Any, offset: Any) -> list[float]:  # fmt: skip
+        c = contact(math, displacement, rotation, velocity, angularVelocity, radius)
+        P = vertical(c.delta, c.delta_rate)
+        f_lat = side(c.v_long, c.v_lat, P)  # along the wheel's right-hand axis
+        f_long = rolling(c.v_long, P)
+        n, ex, ey = c.n, c.e_long, c.e_left
+        f0 = f_long * ex[0] - f_lat * ey[0] + P * n[0]
+        f1 = f_long * ex[1] - f_lat * ey[1] + P * n[1]
+        f2 = f_long * ex[2] - f_lat * ey[2] + P * n[2]
+        # The force acts at the reduced model's contact point, δ above the marker on the strut
+        # axis (R - δ below the axle): shift it there with the moment (δ e_z) × f.
+        d = c.delta
+        return [f0, f1, f2, -d * f1, d * f0, 0.0]
+
+    return tyreForce
+
+
+def _aero_function(laws: Laws) -> Any:
+    """Rigid-body connector user function of the airframe loads (aero, fin, tail, chute)."""
+    airframe = laws.airframe
+
+    def aeroForce(mbs: Any, t: float, itemNumber: int, displacement: Any, rotation: Any,
+                  velocity: Any, angularVelocity: Any, stiffness: Any, damping: Any, rotJ0: Any,
+                  rotJ1: Any, offset: Any) -> list[float]:  # fmt: skip
+        # velocity = -v_body, angularVelocity = -ω_body (Exudyn axes) -> reduced u, v, w, p, q, r
+        X, Y, Z, Lm, Mm, Nm = airframe(
+            -velocity[0], velocity[1], velocity[2],
+            -angularVelocity[0], angularVelocity[1], angularVelocity[2],
+        )  # fmt: skip
+        return [X, -Y, -Z, Lm, -Mm, -Nm]
+
+    return aeroForce

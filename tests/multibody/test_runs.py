@@ -1,0 +1,125 @@
+"""Physics checks of the multibody model on short runs (exudyn_notes §7 b).
+
+* static settle: the tyre loads carry the weight less the upward aerodynamic and thrust forces;
+* the straight run with zero steering stays straight, at the trimmed speed;
+* steering ±θ gives mirror-image runs, and the signs of the mapped channels are physical;
+* failures come back as a status with the data up to the failure; a settled run stops early.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("exudyn")
+
+from multibody import simulate
+from multibody._laws import Laws
+from reduced_model import default_parameters
+from reduced_model.simulate import SimulationLimits
+from reduced_model.timeseries import RunStatus, TestPoint, classify
+
+
+@pytest.fixture(scope="module")
+def params():
+    return default_parameters()
+
+
+@pytest.fixture(scope="module")
+def straight(params):
+    return simulate(params, TestPoint(60.0, 60.0, 0.0, 2.0), 200.0, early_stop=False)
+
+
+@pytest.fixture(scope="module")
+def mirror_pair(params):
+    runs = {}
+    for sign in (1.0, -1.0):
+        runs[sign] = simulate(params, TestPoint(20.0, 20.0, sign * 0.02, 1.0), 40.0)
+    return runs
+
+
+def test_static_loads_carry_the_weight(params, straight):
+    ts = straight
+    assert ts.status is RunStatus.COMPLETED
+    laws = Laws(params)
+    i = 0  # the settled initial state
+    u, v, w, p, q, r = (float(ts.channel(c)[i]) for c in ("u", "v", "w", "p", "q", "r"))
+    X, _, Z, _, _, _ = laws.airframe(u, v, w, p, q, r)
+    X += ts.metadata["thrust"]
+    th = float(ts.theta[i])
+    upward = -(-math.sin(th) * X + math.cos(th) * Z)  # body force -> up component (phi = 0)
+    loads = ts.P_n[i] + ts.P_ml[i] + ts.P_mr[i]
+    # The piston masses are part of M, so the three tyres carry the whole weight.
+    assert loads == pytest.approx(params.mass * params.g - upward, rel=1e-6)
+    assert ts.P_ml[i] == pytest.approx(ts.P_mr[i], rel=1e-9)
+    # Static nose share from the pitch-moment balance of a rigid aircraft, a_m/(a_n + a_m),
+    # moved by the aerodynamic pitching moment and drag/thrust couples only by a few per cent.
+    share = ts.P_n[i] / loads
+    assert share == pytest.approx(params.a_m / (params.a_n + params.a_m), rel=0.05)
+
+
+def test_straight_run_stays_straight_at_the_trimmed_speed(straight):
+    ts = straight
+    assert ts.t[-1] >= 200.0 - 0.1
+    assert np.max(np.abs(ts.Y)) < 1e-6
+    assert np.max(np.abs(ts.psi)) < 1e-9
+    assert np.max(np.abs(ts.r)) < 1e-9
+    assert np.max(np.abs(ts.V - 60.0)) < 1e-5 * 60.0  # the multibody trim holds V0
+    assert classify(ts).kind.value == "steady"
+
+
+def test_mirror_image_runs(mirror_pair):
+    a, b = mirror_pair[1.0], mirror_pair[-1.0]
+    assert a.status is RunStatus.COMPLETED and b.status is RunStatus.COMPLETED
+    n = min(len(a), len(b))
+    scale = {"V": 20.0, "u": 20.0, "X": 800.0, "theta": 0.01, "s_n": 0.1, "P_n": 1e4}
+    for c, s in scale.items():
+        assert np.allclose(a.channel(c)[:n], b.channel(c)[:n], rtol=0, atol=1e-7 * s), c
+    odd = {"v": 1.0, "r": 0.1, "beta": 0.05, "psi": 1.0, "Y": 50.0, "phi": 0.01, "slip_n": 0.05}
+    for c, s in odd.items():
+        assert np.allclose(a.channel(c)[:n], -b.channel(c)[:n], rtol=0, atol=1e-7 * s), c
+    for x, y in (("P_ml", "P_mr"), ("s_ml", "s_mr")):
+        assert np.allclose(a.channel(x)[:n], b.channel(y)[:n], rtol=1e-7, atol=1e-6), x
+    assert np.allclose(a.slip_ml[:n], -b.slip_mr[:n], rtol=0, atol=1e-8)
+
+
+def test_signs_of_a_right_turn(mirror_pair):
+    ts = mirror_pair[1.0]  # positive steering turns right (model_spec §1)
+    end = slice(-40, None)
+    assert np.all(ts.r[end] > 0)
+    assert ts.psi[-1] > 0.5 and ts.Y[-1] > 0  # heading and track bend to the right
+    assert np.all(ts.P_ml[end] > ts.P_mr[end])  # the outer (left) main carries more
+    assert np.all(ts.phi[end] < 0)  # rolls outward: left wing down
+    assert np.all(ts.s_ml[end] > ts.s_mr[end])
+    # Near-kinematic turn at 20 m/s: radius within 20 % of wheelbase / tan(steer).
+    radius = ts.V[-2] / ts.r[-2]
+    p = default_parameters()
+    assert radius == pytest.approx((p.a_n + p.a_m) / math.tan(0.02), rel=0.2)
+
+
+def test_failure_is_a_status_with_data(params):
+    # At 60 m/s a 0.1 rad step lifts the inner (right) main wheel within about a second.
+    ts = simulate(params, TestPoint(60.0, 60.0, 0.1, 2.0), 400.0)
+    assert ts.status is RunStatus.LIFTOFF
+    assert "right main" in ts.message
+    assert 2.0 < ts.t[-1] < 10.0 and len(ts) > 40
+    assert np.all(np.isfinite(ts.V))
+    assert classify(ts).kind.value == "failed"
+
+
+def test_settled_run_stops_early(params):
+    ts = simulate(params, TestPoint(45.0, 45.0, 0.0, 2.0), 400.0, settle_window=20.0)
+    assert ts.status is RunStatus.COMPLETED and ts.metadata["stopped_settled"]
+    assert ts.t[-1] < 100.0
+    assert classify(ts, window=20.0).kind.value == "steady"
+
+
+def test_limits_are_the_reduced_models(params):
+    # a generous lift-off allowance lets the same manoeuvre run on into a ground loop
+    ts = simulate(
+        params, TestPoint(60.0, 60.0, 0.1, 2.0), 60.0, limits=SimulationLimits(liftoff_time=60.0)
+    )
+    assert ts.status in (RunStatus.STOPPED, RunStatus.ROLLOVER, RunStatus.COMPLETED)
+    assert np.max(np.abs(ts.beta)) > 0.5  # the sideslip grows far beyond the tyre peak
