@@ -123,6 +123,13 @@ class Branch:
         """The special points of one kind (``"LP"``, ``"HB"``, ``"BP"``, ``"EP"``, event names)."""
         return tuple(sp for sp in self.special_points if sp.kind == kind)
 
+    def problem_at(self, i: int) -> Problem:
+        """The branch's problem restarted at point ``i`` (state and full parameter vector)."""
+        k = len(self)
+        if not -k <= int(i) < k:
+            raise IndexError(f"point index {i} outside a branch of {k} points")
+        return self.problem.with_start(self.x[i], self.p[i])
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python representation (complex numbers as ``[re, im]``)."""
         return {

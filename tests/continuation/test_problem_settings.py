@@ -129,3 +129,46 @@ def test_start_on_a_bound_goes_inward() -> None:
     one = continue_equilibria(lorenz(r=2.0), "r", (0.0, 2.0), direction="forward")
     assert len(one) == 1 and one.status is Status.REACHED_BOUND
     assert [sp.kind for sp in one.special_points] == ["EP"]
+
+
+def test_finite_difference_derivatives_match_analytic() -> None:
+    # Central differences (h ~ eps^(1/3)) against the analytic Jacobians, in random states.
+    rng = np.random.default_rng(0)
+    exact = lorenz(jac=True)
+    fd = lorenz(jac=False)
+
+    def f_vec(x, p):  # the same field, vectorised over a leading axis
+        x = np.atleast_2d(x)
+        p = np.atleast_2d(p)
+        r, b, s = p.T
+        out = np.stack(
+            [s * (x[:, 1] - x[:, 0]), r * x[:, 0] - x[:, 1] - x[:, 0] * x[:, 2],
+             x[:, 0] * x[:, 1] - b * x[:, 2]], axis=-1,
+        )  # fmt: skip
+        return out[0] if out.shape[0] == 1 else out
+
+    vec = Problem(f_vec, fd.x0, fd.p0, vectorized=True)
+    for _ in range(5):
+        x = rng.uniform(-10.0, 10.0, 3)
+        p = np.array([rng.uniform(0.0, 30.0), 8.0 / 3.0, 10.0])
+        J = exact.jac_x(x, p)
+        np.testing.assert_allclose(fd.jac_x(x, p), J, atol=1e-8 * (1 + np.abs(J).max()))
+        np.testing.assert_allclose(vec.jac_x(x, p), fd.jac_x(x, p), atol=1e-12)
+        # d f / d r = (0, x, 0); d f / d b = (0, 0, -z); d f / d sigma = (y - x, 0, 0)
+        Dp = np.array([[0.0, 0.0, x[1] - x[0]], [x[0], 0.0, 0.0], [0.0, -x[2], 0.0]])
+        np.testing.assert_allclose(fd.jac_p(x, p), Dp, atol=1e-8 * (1 + np.abs(Dp).max()))
+        np.testing.assert_allclose(vec.jac_p(x, p), fd.jac_p(x, p), atol=1e-12)
+        np.testing.assert_allclose(fd.jac_p(x, p, 0), Dp[:, 0], atol=1e-8)
+
+
+def test_status_and_restart_from_a_branch() -> None:
+    assert Status.REACHED_BOUND.success and not Status.NEWTON_FAILED.success
+    assert "bound" in Status.REACHED_BOUND.message
+    br = continue_equilibria(brusselator(1.0, 1.5), "B", (1.0, 2.5), Settings(ds_max=0.2))
+    restart = br.problem_at(-1)
+    np.testing.assert_array_equal(restart.x0, br.x[-1])
+    np.testing.assert_array_equal(restart.p0, br.p[-1])
+    back = continue_equilibria(restart, "B", (1.0, 2.5), Settings(ds_max=0.2), "backward")
+    assert back.param_values[-1] == 1.0 and len(back.points("HB")) == 1
+    with pytest.raises(IndexError, match="outside a branch"):
+        br.problem_at(len(br))
