@@ -1,0 +1,366 @@
+"""Orthogonal collocation of periodic orbits: basis, mesh, residual, sparse Jacobian, adaptation.
+
+A periodic orbit of ``dx/dt = f(x, p)`` with period ``T`` is written in rescaled time
+``tau = t / T`` in ``[0, 1]``, so that ``dx/dtau = T f(x, p)`` and ``x(0) = x(1)``. The interval
+``[0, 1]`` is divided by a mesh ``0 = tau_0 < ... < tau_ntst = 1`` into ``ntst`` intervals; on
+each, ``x`` is a polynomial of degree ``ncol`` given by its values at ``ncol + 1`` equidistant
+nodes (the end nodes are shared between neighbouring intervals, so the orbit is stored as
+``ntst * ncol + 1`` node values, AUTO's layout). The ODE is imposed at the ``ncol``
+Gauss–Legendre points of each interval (superconvergent: errors ``O(h^(2 ncol))`` at the mesh
+points).
+
+Unknown vector ``u = (X.ravel(), T, lam)`` with ``X`` of shape ``(ntst * ncol + 1, n)``; the
+equations are, in this order: collocation ``(ntst, ncol, n)``, periodicity ``X[0] - X[-1]``
+``(n,)``, and the integral phase condition ``∫ x · x'_ref dtau = 0`` against a reference orbit.
+A pseudo-arclength (or a fixing) row is appended by the caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from ._problem import Problem
+
+
+def _gauss_points(ncol: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Legendre points and weights on ``[0, 1]``."""
+    z, w = np.polynomial.legendre.leggauss(ncol)
+    return 0.5 * (z + 1.0), 0.5 * w
+
+
+def _basis(ncol: int) -> np.ndarray:
+    """Monomial coefficients ``C[a, l]`` of the Lagrange polynomials on equidistant nodes.
+
+    ``L_l(z) = sum_a C[a, l] z**a`` with nodes ``z_l = l / ncol``; a Vandermonde inverse is
+    well conditioned for the degrees allowed here (``ncol <= 7``).
+    """
+    nodes = np.arange(ncol + 1) / ncol
+    V = np.vander(nodes, ncol + 1, increasing=True)  # V[l, a] = z_l**a
+    return np.linalg.inv(V)  # V @ C = I  ->  sum_a z_l^a C[a, m] = delta_lm
+
+
+def lagrange_values(ncol: int, z: np.ndarray, derivative: int = 0) -> np.ndarray:
+    """Values (or derivatives) of the ``ncol + 1`` Lagrange polynomials at local points ``z``.
+
+    Returns an array of shape ``(len(z), ncol + 1)``.
+    """
+    C = _basis(ncol)
+    z = np.asarray(z, dtype=float)
+    powers = np.arange(ncol + 1)
+    coef = C.copy()
+    for _ in range(derivative):
+        # d/dz of sum_a c_a z^a = sum_a a c_a z^(a-1): shift the rows up.
+        coef = np.vstack([coef[1:] * powers[1 : coef.shape[0], None], np.zeros((1, ncol + 1))])
+    Z = z[:, None] ** powers[None, :]
+    return Z @ coef
+
+
+@dataclass(frozen=True, eq=False)
+class Collocation:
+    """The discretisation of one problem on one mesh (immutable; a new mesh is a new object).
+
+    Parameters
+    ----------
+    prob : Problem
+        The vector field.
+    param : int
+        Index of the free parameter in ``p``.
+    p : ndarray
+        Full parameter vector (the free slot is overwritten by the unknown).
+    mesh : ndarray
+        Mesh points ``0 = tau_0 < ... < tau_ntst = 1``.
+    ncol : int
+        Collocation points per interval.
+    """
+
+    prob: Problem
+    param: int
+    p: np.ndarray
+    mesh: np.ndarray
+    ncol: int
+
+    # -- sizes ---------------------------------------------------------------------------------
+    @property
+    def ntst(self) -> int:
+        return self.mesh.size - 1
+
+    @property
+    def n(self) -> int:
+        return self.prob.n
+
+    @property
+    def n_nodes(self) -> int:
+        return self.ntst * self.ncol + 1
+
+    @property
+    def n_x(self) -> int:
+        """Number of orbit unknowns."""
+        return self.n_nodes * self.n
+
+    @property
+    def size(self) -> int:
+        """Number of unknowns (orbit, period, parameter)."""
+        return self.n_x + 2
+
+    @cached_property
+    def h(self) -> np.ndarray:
+        return np.diff(self.mesh)
+
+    @cached_property
+    def _gauss(self) -> tuple[np.ndarray, np.ndarray]:
+        return _gauss_points(self.ncol)
+
+    @cached_property
+    def Lg(self) -> np.ndarray:
+        """Lagrange values at the Gauss points, ``(ncol, ncol + 1)``."""
+        return lagrange_values(self.ncol, self._gauss[0])
+
+    @cached_property
+    def Dg(self) -> np.ndarray:
+        """Lagrange derivatives (w.r.t. the local coordinate) at the Gauss points."""
+        return lagrange_values(self.ncol, self._gauss[0], derivative=1)
+
+    @cached_property
+    def node_index(self) -> np.ndarray:
+        """``(ntst, ncol + 1)`` indices of the nodes of each interval."""
+        return np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
+
+    @cached_property
+    def tau_nodes(self) -> np.ndarray:
+        """Rescaled times of the nodes, ``(n_nodes,)``."""
+        local = np.arange(self.ncol) / self.ncol
+        t = (self.mesh[:-1, None] + self.h[:, None] * local[None, :]).ravel()
+        return np.append(t, 1.0)
+
+    @cached_property
+    def node_weights(self) -> np.ndarray:
+        """Quadrature weights at the nodes (exact for the piecewise polynomials, sum 1).
+
+        Closed Newton–Cotes weights, positive for ``ncol <= 7``.
+        """
+        C = _basis(self.ncol)
+        w_local = (C / np.arange(1, self.ncol + 2)[:, None]).sum(axis=0)  # ∫_0^1 L_l
+        w = np.zeros(self.n_nodes)
+        np.add.at(w, self.node_index, self.h[:, None] * w_local[None, :])
+        return w
+
+    @cached_property
+    def weights(self) -> np.ndarray:
+        """Weights of the arclength inner product on ``u``: L2 on the orbit, 1 on T and lam."""
+        return np.concatenate([np.repeat(self.node_weights, self.n), [1.0, 1.0]])
+
+    @cached_property
+    def _sparsity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column indices of the collocation blocks, in the order of ``_blocks``."""
+        nt, nc, n = self.ntst, self.ncol, self.n
+        j = np.arange(nt)[:, None, None, None, None]
+        k = np.arange(nc)[None, :, None, None, None]
+        i = np.arange(n)[None, None, :, None, None]
+        l = np.arange(nc + 1)[None, None, None, :, None]
+        i2 = np.arange(n)[None, None, None, None, :]
+        shape = (nt, nc, n, nc + 1, n)
+        rows = np.broadcast_to((j * nc + k) * n + i, shape).ravel()
+        cols = np.broadcast_to((j * nc + l) * n + i2, shape).ravel()
+        return rows, cols
+
+    # -- unknown vector ------------------------------------------------------------------------
+    def split(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """``(X (n_nodes, n), T, lam)`` from the unknown vector."""
+        return u[: self.n_x].reshape(self.n_nodes, self.n), float(u[-2]), float(u[-1])
+
+    def pack(self, X: np.ndarray, T: float, lam: float) -> np.ndarray:
+        return np.concatenate([np.asarray(X, dtype=float).ravel(), [T, lam]])
+
+    def full_p(self, lam: float) -> np.ndarray:
+        p = np.array(self.p, dtype=float)
+        p[self.param] = lam
+        return p
+
+    def at_gauss(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values and ``d/dtau`` at the Gauss points, both ``(ntst, ncol, n)``."""
+        Xi = X[self.node_index]  # (ntst, ncol+1, n)
+        Xc = np.einsum("kl,jln->jkn", self.Lg, Xi)
+        dXc = np.einsum("kl,jln->jkn", self.Dg, Xi) / self.h[:, None, None]
+        return Xc, dXc
+
+    # -- field evaluations (counted) -----------------------------------------------------------
+    def eval_f(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
+        """``f`` at every collocation point, shape of ``Xc``."""
+        pts = Xc.reshape(-1, self.n)
+        p = self.full_p(lam)
+        counter["nfev"] += pts.shape[0]
+        if self.prob.vectorized:
+            F = np.asarray(self.prob.f(pts, np.tile(p, (pts.shape[0], 1))), dtype=float)
+        else:
+            F = np.array([self.prob.rhs(x, p) for x in pts])
+        return F.reshape(Xc.shape)
+
+    def eval_jac(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
+        """``∂f/∂x`` at every collocation point, ``(ntst, ncol, n, n)``."""
+        pts = Xc.reshape(-1, self.n)
+        p = self.full_p(lam)
+        n = self.n
+        counter["njev"] += pts.shape[0]
+        if self.prob.jac is None and self.prob.vectorized:
+            # One batched call for all points and all directions (central differences).
+            eps3 = np.cbrt(np.finfo(float).eps)
+            hstep = eps3 * np.maximum(1.0, np.abs(pts))  # (P, n)
+            P = pts.shape[0]
+            E = np.eye(n)
+            Xp = pts[:, None, :] + hstep[:, :, None] * E[None, :, :]  # (P, n dir, n)
+            Xm = pts[:, None, :] - hstep[:, :, None] * E[None, :, :]
+            batch = np.concatenate([Xp.reshape(-1, n), Xm.reshape(-1, n)])
+            counter["nfev"] += batch.shape[0]
+            Fb = np.asarray(self.prob.f(batch, np.tile(p, (batch.shape[0], 1))), dtype=float)
+            Fp = Fb[: P * n].reshape(P, n, n)
+            Fm = Fb[P * n :].reshape(P, n, n)
+            # (P, direction, component) -> J[P, component, direction]
+            J = np.transpose((Fp - Fm) / (2.0 * hstep[:, :, None]), (0, 2, 1))
+        else:
+            if self.prob.jac is None:
+                counter["nfev"] += 2 * n * pts.shape[0]
+            J = np.array([self.prob.jac_x_dense(x, p) for x in pts])
+        return J.reshape(*Xc.shape, n)
+
+    def eval_fp(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
+        """``∂f/∂lam`` at every collocation point, shape of ``Xc``."""
+        pts = Xc.reshape(-1, self.n)
+        p = self.full_p(lam)
+        if self.prob.dfdp is not None:
+            counter["njev"] += pts.shape[0]
+            D = np.array([self.prob.jac_p(x, p, self.param) for x in pts])
+            return D.reshape(Xc.shape)
+        # Central differences of the whole field in lam: two sweeps over the points.
+        h = np.cbrt(np.finfo(float).eps) * max(1.0, abs(lam))
+        Fp = self.eval_f(Xc, lam + h, counter)
+        Fm = self.eval_f(Xc, lam - h, counter)
+        return (Fp - Fm) / (2.0 * h)
+
+    # -- the system ----------------------------------------------------------------------------
+    def residual(self, u: np.ndarray, dXref: np.ndarray, counter: dict) -> np.ndarray:
+        """Collocation, periodicity and phase residuals, ``(size - 1,)``.
+
+        ``dXref`` is ``d/dtau`` of the reference orbit at the Gauss points.
+        """
+        X, T, lam = self.split(u)
+        Xc, dXc = self.at_gauss(X)
+        F = self.eval_f(Xc, lam, counter)
+        coll = (dXc - T * F).ravel()
+        per = X[0] - X[-1]
+        phase = self.phase(Xc, dXref)
+        return np.concatenate([coll, per, [phase]])
+
+    def phase(self, Xc: np.ndarray, dXref: np.ndarray) -> float:
+        """``∫_0^1 x · x'_ref dtau`` by Gauss quadrature on each interval."""
+        wg = self._gauss[1]
+        return float(np.einsum("j,k,jkn,jkn->", self.h, wg, Xc, dXref))
+
+    def phase_row(self, dXref: np.ndarray) -> np.ndarray:
+        """Gradient of :meth:`phase` with respect to the node values, ``(n_x,)``."""
+        wg = self._gauss[1]
+        # d/dX[node(j,l), n] of sum_jk h_j w_k L[k,l] X[...] dXref[j,k,n]
+        contrib = np.einsum("j,k,kl,jkn->jln", self.h, wg, self.Lg, dXref)
+        g = np.zeros((self.n_nodes, self.n))
+        np.add.at(g, self.node_index, contrib)
+        return g.ravel()
+
+    def jacobian(
+        self, u: np.ndarray, dXref: np.ndarray, counter: dict
+    ) -> tuple[sp.csr_matrix, np.ndarray]:
+        """Sparse Jacobian ``(size - 1, size)`` of :meth:`residual`, and the blocks ``∂f/∂x``.
+
+        The blocks (``(ntst, ncol, n, n)``, at the Gauss points) are returned for the Floquet
+        multipliers, which are computed from the same matrices.
+        """
+        X, T, lam = self.split(u)
+        nt, nc, n = self.ntst, self.ncol, self.n
+        Xc, _ = self.at_gauss(X)
+        Jx = self.eval_jac(Xc, lam, counter)
+        F = self.eval_f(Xc, lam, counter)
+        Fp = self.eval_fp(Xc, lam, counter)
+        eye = np.eye(n)
+        # data[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
+        data = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[
+            None, None, :, None, :
+        ] - T * self.Lg[None, :, None, :, None] * Jx[:, :, :, None, :]
+        rows, cols = self._sparsity
+        ncoll = nt * nc * n
+        r_coll = np.arange(ncoll)
+        # period and parameter columns of the collocation rows
+        rows_all = [rows, r_coll, r_coll]
+        cols_all = [cols, np.full(ncoll, self.n_x), np.full(ncoll, self.n_x + 1)]
+        data_all = [data.ravel(), -F.ravel(), -T * Fp.ravel()]
+        # periodicity
+        ri = ncoll + np.arange(n)
+        rows_all += [ri, ri]
+        cols_all += [np.arange(n), (self.n_nodes - 1) * n + np.arange(n)]
+        data_all += [np.ones(n), -np.ones(n)]
+        # phase
+        prow = self.phase_row(dXref)
+        nz = np.flatnonzero(prow)
+        rows_all.append(np.full(nz.size, ncoll + n))
+        cols_all.append(nz)
+        data_all.append(prow[nz])
+        A = sp.csr_matrix(
+            (np.concatenate(data_all), (np.concatenate(rows_all), np.concatenate(cols_all))),
+            shape=(self.size - 1, self.size),
+        )
+        return A, Jx
+
+    # -- interpolation -------------------------------------------------------------------------
+    def evaluate(self, X: np.ndarray, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """The piecewise polynomial (or its ``tau``-derivative) at ``tau`` in ``[0, 1]``."""
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+        j = np.clip(np.searchsorted(self.mesh, tau, side="right") - 1, 0, self.ntst - 1)
+        z = (tau - self.mesh[j]) / self.h[j]
+        B = lagrange_values(self.ncol, z, derivative) / self.h[j][:, None] ** derivative
+        return np.einsum("pl,pln->pn", B, X[self.node_index[j]])
+
+    def on_mesh(self, mesh: np.ndarray) -> Collocation:
+        """The same discretisation on another mesh."""
+        return Collocation(self.prob, self.param, self.p, np.asarray(mesh, float), self.ncol)
+
+    def transfer(self, X: np.ndarray, other: Collocation) -> np.ndarray:
+        """Node values on ``other``'s mesh of the orbit ``X`` given on this mesh."""
+        return self.evaluate(X, other.tau_nodes)
+
+    # -- mesh adaptation -----------------------------------------------------------------------
+    def adapted_mesh(self, X: np.ndarray) -> np.ndarray:
+        """A new mesh (same ``ntst``) equidistributing the ``(ncol+1)``-th derivative measure.
+
+        As in AUTO (de Boor's criterion): the ``ncol``-th derivative of the local polynomial
+        is constant on each interval; its jumps between neighbouring intervals estimate the
+        ``(ncol+1)``-th derivative, whose ``1/(ncol+1)`` power is the error-equidistributing
+        density. The orbit is periodic, so the first and last intervals are neighbours.
+        """
+        m = self.ncol
+        Xi = X[self.node_index]  # (ntst, m+1, n)
+        # m-th forward difference of the equidistant node values / spacing^m = m-th derivative
+        diff = Xi
+        for _ in range(m):
+            diff = diff[:, 1:, :] - diff[:, :-1, :]
+        dm = diff[:, 0, :] / (self.h[:, None] / m) ** m  # (ntst, n)
+        h = self.h
+        nxt = np.roll(dm, -1, axis=0)
+        h_next = np.roll(h, -1)
+        # (m+1)-th derivative at the right end of interval j (mesh point j+1)
+        d1 = np.linalg.norm(nxt - dm, axis=1) * 2.0 / (h + h_next)
+        d1_left = np.roll(d1, 1)  # at the left end of interval j
+        density = (0.5 * (d1 + d1_left)) ** (1.0 / (m + 1))
+        # Keep a floor so that flat parts keep some intervals (and the density never vanishes).
+        mean = np.sum(density * h)
+        if not np.isfinite(mean) or mean <= 0.0:
+            return self.mesh.copy()
+        density = np.maximum(density, 0.05 * mean)
+        cum = np.concatenate([[0.0], np.cumsum(density * h)])
+        targets = np.linspace(0.0, cum[-1], self.ntst + 1)
+        # invert the piecewise-linear cumulative measure
+        new = np.interp(targets, cum, self.mesh)
+        new[0], new[-1] = 0.0, 1.0
+        if np.any(np.diff(new) <= 0.0):
+            return self.mesh.copy()
+        return new

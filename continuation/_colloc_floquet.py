@@ -1,0 +1,174 @@
+"""Floquet multipliers of a collocated periodic orbit, without forming the monodromy product.
+
+1. *Condensation of parameters*: on each mesh interval the linearised collocation equations
+   ``x' = T J(tau) x`` tie the ``ncol + 1`` node values together; eliminating the interior
+   nodes gives the interval transfer matrix ``M_j`` with ``x(tau_{j+1}) = M_j x(tau_j)``. These
+   are the very matrices of the Newton system, so the multipliers belong to the discretisation
+   that was solved.
+2. The monodromy matrix is ``M = M_{ntst-1} ... M_0``. Multiplying it out loses every
+   multiplier smaller than ``eps * ||M||`` (the trivial multiplier 1 included) when the orbit
+   is strongly unstable, e.g. near a homoclinic orbit where ``||M||`` reaches ``1e30``. Instead
+   a *periodic QR (orthogonal) iteration* is run on the factors: ``M_j Q_j = Q_{j+1} R_j``
+   with orthogonal ``Q`` and upper-triangular ``R``, repeated over the period until ``Q`` returns
+   to itself. Then ``Q_0^T M Q_0 = W R_{ntst-1} ... R_0`` with ``W = Q_0^T Q_ntst`` block
+   diagonal, and each multiplier is the product of the diagonal entries of the factors (or
+   the eigenvalues of a small diagonal block for a cluster of multipliers of similar modulus,
+   e.g. a complex pair). Every operation is an orthogonal transformation of one factor, so the
+   multipliers are those of slightly perturbed factors ``M_j + E_j`` with
+   ``||E_j|| ~ eps ||M_j||`` — the periodic Schur decomposition's backward stability, obtained
+   here by unshifted iteration, which converges quickly because a cluster boundary is only
+   declared where the moduli differ (clusters of similar modulus are solved as blocks).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from ._colloc import Collocation
+
+# A boundary between two groups of multipliers is accepted once the orthogonal factor W
+# couples them by less than this (a perturbation of one factor of the product, see below).
+_COUPLING_TOL = 1e-12
+# Boundaries whose modulus ratio exceeds this must converge before the iteration stops;
+# closer ones may stay inside a cluster (solved as a small dense block).
+_SEPARATION = np.log(10.0)
+_MAX_SWEEPS = 60
+
+
+def interval_maps(col: Collocation, T: float, Jx: np.ndarray) -> np.ndarray:
+    """Transfer matrices ``M_j`` of the linearised collocation system, ``(ntst, n, n)``.
+
+    Parameters
+    ----------
+    col : Collocation
+        The discretisation (mesh, basis).
+    T : float
+        Period.
+    Jx : ndarray
+        ``∂f/∂x`` at the Gauss points, ``(ntst, ncol, n, n)``.
+    """
+    nt, nc, n = col.ntst, col.ncol, col.n
+    eye = np.eye(n)
+    # h_j times the collocation block of interval j: D[k,l] I - T h_j L[k,l] J_jk
+    B = (
+        col.Dg[None, :, None, :, None] * eye[None, None, :, None, :]
+        - (T * col.h)[:, None, None, None, None]
+        * col.Lg[None, :, None, :, None]
+        * Jx[:, :, :, None, :]
+    )  # (nt, nc, n, nc+1, n)
+    B = B.reshape(nt, nc * n, (nc + 1) * n)
+    left = B[:, :, :n]
+    rest = B[:, :, n:]
+    Y = np.linalg.solve(rest, -left)  # (nt, nc*n, n): interior nodes and the right end
+    return Y[:, -n:, :]
+
+
+def _scaled_block_product(Rs: np.ndarray, a: int, b: int) -> tuple[np.ndarray, float]:
+    """``R_{K-1}[a:b,a:b] ... R_0[a:b,a:b]`` as ``(P, log_scale)`` without overflow."""
+    P = np.eye(b - a)
+    log_scale = 0.0
+    for R in Rs:
+        P = R[a:b, a:b] @ P
+        s = np.max(np.abs(P))
+        if s == 0.0 or not np.isfinite(s):
+            return P, log_scale
+        P /= s
+        log_scale += np.log(s)
+    return P, log_scale
+
+
+def multipliers_from_maps(Ms: np.ndarray) -> tuple[np.ndarray, int]:
+    """Eigenvalues of ``M_{K-1} ... M_0`` by periodic orthogonal iteration.
+
+    Parameters
+    ----------
+    Ms : ndarray
+        Factors ``(K, n, n)``, applied in the order ``Ms[0]`` first.
+
+    Returns
+    -------
+    mu : ndarray
+        The ``n`` multipliers, complex, sorted by decreasing modulus.
+    sweeps : int
+        Number of sweeps over the period used.
+    """
+    K, n, _ = Ms.shape
+    Q_start = np.eye(n)
+    with np.errstate(divide="ignore"):
+        for sweep in range(1, _MAX_SWEEPS + 1):
+            Q = Q_start
+            Rs = np.empty((K, n, n))
+            for g in range(K):
+                Q, R = np.linalg.qr(Ms[g] @ Q)
+                s = np.where(np.diag(R) < 0.0, -1.0, 1.0)
+                Q = Q * s[None, :]
+                Rs[g] = s[:, None] * R
+            W = Q_start.T @ Q
+            logd = np.sum(np.log(np.abs(np.einsum("gii->gi", Rs))), axis=0)
+            boundaries = _converged_boundaries(W, logd)
+            Q_start = Q
+            if sweep >= 2 and _all_separated_converged(boundaries, logd):
+                break
+    cuts = [0, *[b for b in range(1, n) if boundaries[b]], n]
+    mu = []
+    for a, b in itertools.pairwise(cuts):
+        if b - a == 1:
+            mu.append(W[a, a] / abs(W[a, a]) * np.exp(logd[a]) if W[a, a] != 0 else 0.0)
+            continue
+        P, log_scale = _scaled_block_product(Rs, a, b)
+        ev = np.linalg.eigvals(W[a:b, a:b] @ P)
+        mu.extend(ev * np.exp(log_scale))
+    mu = np.asarray(mu, dtype=complex)
+    order = np.argsort(-np.abs(mu), kind="stable")
+    return mu[order], sweep
+
+
+def _converged_boundaries(W: np.ndarray, logd: np.ndarray) -> np.ndarray:
+    """``ok[b]``: the split between multipliers ``[:b]`` and ``[b:]`` is converged.
+
+    Dropping the off-diagonal blocks of ``W`` is a perturbation of one orthogonal factor of
+    the product (not of the product itself), so its effect on each multiplier is bounded by
+    the coupling times that multiplier's own condition number, whatever ``||M||`` is.
+    """
+    n = W.shape[0]
+    ok = np.zeros(n + 1, dtype=bool)
+    for b in range(1, n):
+        coupling = max(np.linalg.norm(W[b:, :b]), np.linalg.norm(W[:b, b:]))
+        ok[b] = bool(np.min(logd[:b]) >= np.max(logd[b:]) and coupling <= _COUPLING_TOL)
+    return ok
+
+
+def _all_separated_converged(ok: np.ndarray, logd: np.ndarray) -> bool:
+    """Every split that looks separated (moduli ratio > 10) has converged."""
+    if np.any(np.diff(logd) > _SEPARATION):
+        return False  # the ordering by modulus has not settled yet
+    for b in range(1, logd.size):
+        if np.min(logd[:b]) - np.max(logd[b:]) > _SEPARATION and not ok[b]:
+            return False
+    return True
+
+
+def floquet_multipliers(col: Collocation, T: float, Jx: np.ndarray) -> tuple[np.ndarray, int]:
+    """Floquet multipliers of the collocated orbit (see the module docstring)."""
+    return multipliers_from_maps(interval_maps(col, T, Jx))
+
+
+def trivial_index(mu: np.ndarray) -> int:
+    """Index of the multiplier taken as the trivial one (nearest to 1)."""
+    return int(np.argmin(np.abs(mu - 1.0)))
+
+
+def count_unstable(mu: np.ndarray) -> tuple[int, int, int]:
+    """Nontrivial multipliers outside the unit circle: (total, real negative, complex)."""
+    keep = np.ones(mu.size, dtype=bool)
+    keep[trivial_index(mu)] = False
+    m = mu[keep]
+    outside = np.abs(m) > 1.0
+    real = np.abs(m.imag) <= 1e-8 * np.maximum(1.0, np.abs(m))
+    return (
+        int(np.sum(outside)),
+        int(np.sum(outside & real & (m.real < 0))),
+        int(np.sum(outside & ~real)),
+    )
