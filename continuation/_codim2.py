@@ -214,6 +214,8 @@ class _Field:
         # Differences of an analytic Jacobian: h ~ eps^(1/3); of a finite-difference one
         # (noise ~ eps^(2/3)): h ~ eps^(2/9) balances noise / h against h^2.
         self.h = _EPS ** (1 / 3) if self.analytic else _EPS ** (2 / 9)
+        # Relative error of f_x: rounding (analytic) or central differences (Problem._fd_x).
+        self.jac_error = 10.0 * _EPS if self.analytic else _EPS ** (2 / 3)
 
     def params(self, p_base: np.ndarray, pi: float, pj: float) -> np.ndarray:
         p = p_base.copy()
@@ -295,10 +297,11 @@ class _System:
 
     kind = ""
 
-    def __init__(self, F: _Field, p_base: np.ndarray) -> None:
+    def __init__(self, F: _Field, p_base: np.ndarray, tol: float) -> None:
         self.F = F
         self.p_base = np.array(p_base, dtype=float)
         self.n = F.n
+        self.tol = tol
 
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.n
@@ -308,8 +311,10 @@ class _System:
 class _FoldSystem(_System):
     kind = "LP"
 
-    def __init__(self, F: _Field, p_base: np.ndarray, b: np.ndarray, c: np.ndarray) -> None:
-        super().__init__(F, p_base)
+    def __init__(
+        self, F: _Field, p_base: np.ndarray, tol: float, b: np.ndarray, c: np.ndarray
+    ) -> None:
+        super().__init__(F, p_base, tol)
         self.b = b / np.linalg.norm(b)
         self.c = c / np.linalg.norm(c)
         self.gscale = 1.0
@@ -362,8 +367,9 @@ class _FoldSystem(_System):
         self.set_scale(A)
 
     def set_scale(self, A: np.ndarray) -> None:
-        # g has the units of A: scale it so that the corrector tolerance is relative.
-        self.gscale = 1.0 / max(1.0, float(np.linalg.norm(A)))
+        # g carries the error of A (~ eps_J |A|): scale it so that the corrector tolerance
+        # is not below that noise floor.
+        self.gscale = 1.0 / max(1.0, self.F.jac_error * float(np.linalg.norm(A)) / self.tol)
 
     def state(self) -> tuple:
         return (self.b.copy(), self.c.copy(), self.gscale)
@@ -378,19 +384,22 @@ _ENTRY_PAIRS = tuple(itertools.combinations(((0, 0), (0, 1), (1, 0), (1, 1)), 2)
 class _HopfSystem(_System):
     kind = "HB"
 
-    def __init__(self, F: _Field, p_base: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
-        super().__init__(F, p_base)
+    def __init__(
+        self, F: _Field, p_base: np.ndarray, tol: float, B: np.ndarray, C: np.ndarray
+    ) -> None:
+        super().__init__(F, p_base, tol)
         self.B = np.linalg.qr(B)[0]
         self.C = np.linalg.qr(C)[0]
         self.pair = _ENTRY_PAIRS[0]
         self.gscale = 1.0
 
-    def set_scale(self, A: np.ndarray) -> None:
-        # G has the units of A^2: scale it so that the corrector tolerance is relative.
-        self.gscale = 1.0 / max(1.0, float(np.linalg.norm(A)) ** 2)
-
-    def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return super().split(y[:-1])
+    def set_scale(self, A: np.ndarray, kappa: float) -> None:
+        # G carries the error of A^2 + kappa I restricted to its near-kernel: ~2 omega |dA|
+        # from the Jacobian error plus ~eps |A|^2 from forming A^2 and the LU solve. Scale G
+        # so that the corrector tolerance is not below that noise floor (stiff fields).
+        nA = float(np.linalg.norm(A))
+        noise = 2.0 * np.sqrt(abs(kappa)) * self.F.jac_error * nA + 10.0 * _EPS * nA**2
+        self.gscale = 1.0 / max(1.0, noise / self.tol)
 
     def _solve(self, A: np.ndarray, kappa: float):
         n = self.n
@@ -451,7 +460,7 @@ class _HopfSystem(_System):
         V, W, _ = self._solve(A, y[-1])
         self.C = np.linalg.qr(V)[0]
         self.B = np.linalg.qr(W)[0]
-        self.set_scale(A)
+        self.set_scale(A, float(y[-1]))
         self.choose_pair(y)
 
     def choose_pair(self, y: np.ndarray) -> None:
@@ -1091,7 +1100,7 @@ def continue_fold(
     c = vh[-1]
     _, _, vht = np.linalg.svd(A.T)
     b = vht[-1]
-    system = _FoldSystem(F, p0, b, c)
+    system = _FoldSystem(F, p0, settings.newton_tol, b, c)
     system.set_scale(A)
     y0 = np.concatenate([x0, [p0[i], p0[j]]])
     return _continue(system, prob, lp, y0, bnds, settings, direction, progress)
@@ -1149,8 +1158,8 @@ def continue_hopf(
         q = np.asarray(q, dtype=complex)
     C = np.column_stack([q.real, q.imag])
     B = np.column_stack([pv.real, pv.imag])
-    system = _HopfSystem(F, p0, B, C)
-    system.set_scale(A)
+    system = _HopfSystem(F, p0, settings.newton_tol, B, C)
+    system.set_scale(A, omega**2)
     y0 = np.concatenate([x0, [p0[i], p0[j], omega**2]])
     system.choose_pair(y0)
     return _continue(system, prob, hb, y0, bnds, settings, direction, progress)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from test_normal_forms import bautin, bautin3, bautin_jac, brusselator, brusselator_jac, warped
 
+from continuation import assert_branch_consistent, continue_equilibria
 from continuation._codim2 import Curve, continue_fold, continue_hopf
 from continuation._problem import Problem
 from continuation._results import SpecialPoint
@@ -24,8 +25,9 @@ SETTINGS = Settings(ds=0.01, ds_max=0.1)
 CODIM2 = {"CP", "BT", "ZH", "GH", "HH"}
 
 
-def assert_curve_consistent(curve: Curve, *, atol: float = 1e-8) -> None:
-    """Invariants every computed curve must satisfy."""
+def assert_curve_consistent(curve: Curve, *, atol: float = 1e-8, eig_tol: float = 1e-6) -> None:
+    """Invariants every computed curve must satisfy (C1's checker plus curve-specific ones)."""
+    assert_branch_consistent(curve, tol=atol)
     k = len(curve)
     assert k >= 2, curve.message
     n = curve.problem.n
@@ -50,12 +52,12 @@ def assert_curve_consistent(curve: Curve, *, atol: float = 1e-8) -> None:
         assert np.max(np.abs(curve.problem.rhs(x, p))) < atol
         scale_ev = max(1.0, float(np.max(np.abs(ev))))
         if curve.kind == "LP":
-            assert np.min(np.abs(ev)) < 1e-6 * scale_ev  # a zero eigenvalue
+            assert np.min(np.abs(ev)) < eig_tol * scale_ev  # a zero eigenvalue
     if curve.kind == "HB":
         hopf = curve.kappa > 0
         for ev, kappa in zip(curve.eigenvalues, curve.kappa, strict=True):
             # a pair with lambda^2 = -kappa: ±i omega, or ±sqrt(-kappa) at a neutral saddle
-            assert np.sort(np.abs(ev**2 + kappa))[1] < 1e-6 * max(1.0, abs(kappa))
+            assert np.sort(np.abs(ev**2 + kappa))[1] < eig_tol * max(1.0, abs(kappa))
         assert np.allclose(curve.omega[hopf] ** 2, curve.kappa[hopf], rtol=1e-12)
         assert np.all(np.isfinite(curve.l1[hopf])) and np.all(np.isnan(curve.l1[~hopf]))
     kinds = [s.kind for s in curve.special_points]
@@ -332,3 +334,105 @@ def test_bad_input():
         continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 1)], direction="up")
     with pytest.raises(ContinuationError, match="unknown parameter"):
         continue_fold(prob, lp, ("p0", "nope"), [(-1, 1), (-1, 1)])
+
+
+# -- from a one-parameter branch ------------------------------------------------------------------
+def test_curves_from_equilibrium_branch_special_points():
+    """LP and HB points found by continue_equilibria start the two-parameter curves."""
+    prob = Problem(bt, [0.4, 0.0], [-0.3, -0.5, -1.0], jac=bt_jac)
+    branch = continue_equilibria(prob, 0, (-0.3, 0.5), SETTINGS)
+    (lp,) = branch.points("LP")
+    (hb,) = branch.points("HB")
+    fold = continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 1)], SETTINGS)
+    hopf = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-1, 0.5)], SETTINGS)
+    for curve in (fold, hopf):
+        assert_curve_consistent(curve)
+        (point,) = interior(curve)
+        check_bt(point, -1.0)
+    assert np.max(np.abs(fold.p[:, 0] - fold.p[:, 1] ** 2 / 4)) < 1e-8
+    assert np.max(np.abs(hopf.p[:, 0])) < 1e-8
+    # The curve passes through the starting point of the branch run.
+    k = hopf.start_index
+    assert hopf.p[k, 1] == pytest.approx(-0.5, abs=1e-8) and hopf.omega[k] == pytest.approx(
+        np.sqrt(0.5), rel=1e-8
+    )
+
+
+# -- stiff 12-state embeddings -----------------------------------------------------------------
+def stiff_embedding(core, core_jac, n_core: int, seed: int = 7):
+    """A core field plus ``12 - n_core`` fast stable modes (rates 1e2..1e4) driven by the core,
+    all mixed by a random rotation: ``x = Q (y_core, z)``.
+
+    The fast modes do not feed back into the core, so the fold/Hopf curves and the normal-form
+    coefficients are those of the core (the adjoint vectors have no fast component), while the
+    Jacobian has norm ~1e4 and every state component is coupled.
+    """
+    rng = np.random.default_rng(seed)
+    n = 12
+    Q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    lam = np.geomspace(1e2, 1e4, n - n_core)
+    c = rng.normal(size=n - n_core)
+    d = rng.normal(size=n - n_core)
+
+    def g(y, p):
+        yc, z = y[:n_core], y[n_core:]
+        return np.concatenate([core(yc, p), -lam * z + c * (yc[0] - p[0]) ** 2 + d * z * z])
+
+    def gj(y, p):
+        yc, z = y[:n_core], y[n_core:]
+        J = np.zeros((n, n))
+        J[:n_core, :n_core] = core_jac(yc, p)
+        J[n_core:, 0] = 2 * c * (yc[0] - p[0])
+        J[n_core:, n_core:] = np.diag(-lam + 2 * d * z)
+        return J
+
+    def f(x, p):
+        return Q @ g(Q.T @ x, p)
+
+    def jac(x, p):
+        return Q @ gj(Q.T @ x, p) @ Q.T
+
+    return f, jac, Q
+
+
+@pytest.mark.parametrize("with_jac", [True, False])
+def test_stiff_12_state_hopf_curve(with_jac):
+    f, jac, Q = stiff_embedding(brusselator, brusselator_jac, 2)
+    y0 = np.zeros(12)
+    y0[:2] = [1.0, 2.0]
+    prob = Problem(f, Q @ y0, [1.0, 2.0], jac=jac if with_jac else None)
+    curve = continue_hopf(
+        prob,
+        SpecialPoint("HB", 0, Q @ y0, [1.0, 2.0], True),
+        (0, 1),
+        [(0.5, 2.0), (0.0, 30.0)],
+        Settings(ds=0.01, ds_max=0.5),
+    )
+    # Eigenvalues of a finite-difference Jacobian of norm 1e4 carry errors ~1e-6.
+    assert_curve_consistent(curve, eig_tol=1e-6 if with_jac else 2e-5)
+    A_, B_ = curve.p[:, 0], curve.p[:, 1]
+    # The minimally augmented Hopf system uses A^2: its accuracy is ~eps |A|^2 / omega, here
+    # |A| ~ 1e4 (measured 1.6e-8 on B, 6e-9 on l1).
+    assert np.max(np.abs(B_ - 1 - A_**2)) < 1e-7
+    l1_ref = -(A_**2 + 2) / (2 * A_ * (2 * A_**2 + 1))
+    assert np.max(np.abs(curve.l1 - l1_ref)) < 1e-7
+    assert interior(curve) == []
+
+
+def test_stiff_12_state_fold_curve_with_cusp():
+    f, jac, Q = stiff_embedding(cusp, cusp_jac, 1)
+    x0 = np.zeros(12)
+    x0[0] = -1 / np.sqrt(3)
+    p0 = [2 / (3 * np.sqrt(3)), 1.0]
+    # The fast modes are driven by (x - p0)^2: their equilibrium is not zero; start near it.
+    prob = Problem(f, Q @ x0, p0, jac=jac)
+    curve = continue_fold(
+        prob, SpecialPoint("LP", 0, Q @ x0, p0, False), (0, 1), [(-1, 1), (-1, 1.5)], SETTINGS
+    )
+    assert_curve_consistent(curve)
+    core = curve.x @ Q[:, 0]
+    assert np.max(np.abs(curve.p[:, 1] - 3 * core**2)) < 1e-8
+    assert np.max(np.abs(curve.p[:, 0] + 2 * core**3)) < 1e-8
+    (cp,) = interior(curve)
+    assert cp.kind == "CP" and np.max(np.abs(cp.p)) < 1e-6
+    assert cp.data["c"] == pytest.approx(-1.0, abs=1e-6)
