@@ -16,8 +16,12 @@ from ._status import ContinuationError, Status
 __all__ = ["ContinuationError", "Problem", "Settings", "SpecialPoint", "Status"]
 
 from ._branch import Branch
+from ._codim2 import Curve, continue_fold, continue_hopf
 from ._equilibria import continue_equilibria, switch_branch
 from ._events import Event
+from ._normal_forms import first_lyapunov_coefficient
 from .testing import assert_branch_consistent
 
 __all__ += ["Branch", "Event", "assert_branch_consistent", "continue_equilibria", "switch_branch"]
+
+__all__ += ["Curve", "continue_fold", "continue_hopf", "first_lyapunov_coefficient"]
