@@ -363,7 +363,7 @@ class GroundModel:
         res["beta"] = np.arctan2(v, u)
         psid = aux["psi_dot"]
         res["yaw_rate"] = psid
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             res["turn_radius"] = np.where(psid != 0.0, res["V"] / np.abs(psid), np.inf)
         for g in _GEARS:
             for q in ("P", "fx", "fy", "vx", "vy", "sdot", "delta", "slip_eff"):
