@@ -32,7 +32,9 @@ class Branch:
     Attributes
     ----------
     x : ndarray, shape (k, n)
-        States along the branch, ordered by arclength.
+        States along the branch, ordered by arclength: a two-way run goes from the far end of
+        its backward part through the start (``start_index``) to the far end of its forward
+        part; a one-way run starts at its start point (``start_index == 0``).
     p : ndarray, shape (k, m)
         Full parameter vectors (only column ``param`` varies).
     param : int

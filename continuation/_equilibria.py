@@ -21,7 +21,10 @@ When ``prob.jac`` returns a scipy.sparse matrix, every linear solve (corrector, 
 test functions, location of LP/HB/BP) uses SuperLU on sparse bordered matrices. Eigenvalues
 are computed densely up to ``Settings.dense_eig_max_n`` states (a documented choice: for a
 few hundred states LAPACK is faster and more reliable than ARPACK) and above that only the
-``Settings.n_sparse_eigs`` rightmost ones with ARPACK.
+``Settings.n_sparse_eigs`` rightmost ones with ARPACK. Two post-processing steps at located
+points use the dense Jacobian when ``n <= Settings.dense_eig_max_n``: the fold coefficient
+``a`` (Richardson-extrapolated second derivative) and the first Lyapunov coefficient
+(:func:`._normal_forms.first_lyapunov_coefficient`).
 """
 
 from __future__ import annotations
@@ -737,26 +740,50 @@ def _check_bounds(bounds: Any, name: str = "bounds") -> tuple[float, float]:
 
 
 def _make_stop(ev: _Evaluator, lo: float, hi: float, state_bounds: np.ndarray | None):
+    """A factory of stop functions for the PALC core, one per run (it tracks the last point).
+
+    When a step leaves the box (parameter interval and state bounds), the run ends on the
+    bound crossed first along the step (smallest secant fraction), not merely the first
+    violated component in index order.
+    """
     n = ev.n
     name = ev.prob.names[ev.param]
+    lower = np.full(n + 1, -np.inf)
+    upper = np.full(n + 1, np.inf)
+    lower[n], upper[n] = lo, hi
+    if state_bounds is not None:
+        lower[:n], upper[:n] = state_bounds[:, 0], state_bounds[:, 1]
 
-    def stop(y: np.ndarray):
-        pv = y[n]
-        if pv > hi:
-            return (Status.REACHED_BOUND, f"{name} reached its upper bound {hi:g}", (n, hi))
-        if pv < lo:
-            return (Status.REACHED_BOUND, f"{name} reached its lower bound {lo:g}", (n, lo))
-        if state_bounds is not None:
-            for i in range(n):
-                if y[i] > state_bounds[i, 1]:
-                    bound = float(state_bounds[i, 1])
-                    return (Status.REACHED_STATE_BOUND, f"x[{i}] reached {bound:g}", (i, bound))
-                if y[i] < state_bounds[i, 0]:
-                    bound = float(state_bounds[i, 0])
-                    return (Status.REACHED_STATE_BOUND, f"x[{i}] reached {bound:g}", (i, bound))
-        return None
+    def factory(y_start: np.ndarray):
+        last = {"y": np.array(y_start, dtype=float)}
 
-    return stop
+        def stop(y: np.ndarray):
+            prev = last["y"]
+            last["y"] = np.array(y, dtype=float)
+            out = np.flatnonzero((y > upper) | (y < lower))
+            if out.size == 0:
+                return None
+            bounds = np.where(y[out] > upper[out], upper[out], lower[out])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                theta = (bounds - prev[out]) / (y[out] - prev[out])
+            j = int(np.argmin(np.where(np.isfinite(theta), theta, np.inf)))
+            c, bound = int(out[j]), float(bounds[j])
+            side = "upper" if bound == upper[c] else "lower"
+            if c == n:
+                return (
+                    Status.REACHED_BOUND,
+                    f"{name} reached its {side} bound {bound:g}",
+                    (c, bound),
+                )
+            return (
+                Status.REACHED_STATE_BOUND,
+                f"x[{c}] reached its {side} bound {bound:g}",
+                (c, bound),
+            )
+
+        return stop
+
+    return factory
 
 
 def _build_branch(
@@ -829,7 +856,7 @@ def _run(
     y0: np.ndarray,
     settings: Settings,
     directions: Sequence[int],
-    stop,
+    make_stop,
     tangent0: np.ndarray | None,
     progress: ProgressFn | None,
 ) -> CurveRun:
@@ -837,12 +864,12 @@ def _run(
     cb = None if progress is None else (lambda k, y: progress(k, float(y[n])))
     first = continue_curve(
         ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[0],
-        stop=stop, progress=cb,
+        stop=make_stop(y0), progress=cb,
     )  # fmt: skip
     if len(directions) == 2 and first.status is not Status.CLOSED_LOOP and len(first) > 0:
         second = continue_curve(
             ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[1],
-            stop=stop, progress=cb,
+            stop=make_stop(y0), progress=cb,
         )  # fmt: skip
         if len(second) > 0:
             return join_runs(second, first) if directions[0] == 1 else join_runs(first, second)

@@ -276,3 +276,22 @@ def test_isola_closes_with_two_folds() -> None:
     # the progress callback saw every accepted step, with the parameter value
     assert [k for k, _ in steps] == list(range(1, len(steps) + 1))
     assert len(steps) == len(br) - 2  # all but the start and the closing point
+
+
+def test_detection_switches() -> None:
+    prob = lorenz(r=0.5)
+    quiet = Settings(ds_max=0.5, detect_branch_points=False, compute_eigenvalues=False)
+    br = continue_equilibria(prob, "r", (0.0, 2.0), quiet)
+    assert_branch_consistent(br)
+    assert kinds(br) == ["EP", "EP"]
+    assert np.all(np.isnan(br.eigenvalues)) and np.all(br.n_unstable == -1)
+    assert not np.any(br.stable)  # unknown stability is never reported as stable
+    cusp_prob = cusp(x0=-1.25, beta1=-1.0)
+    no_folds = continue_equilibria(cusp_prob, 0, (-1.0, 1.0), Settings(detect_folds=False))
+    assert_branch_consistent(no_folds)
+    assert kinds(no_folds) == ["EP", "EP"]
+    bruss = brusselator(1.0, 1.0)
+    no_hopf = continue_equilibria(bruss, "B", (0.5, 3.0), Settings(ds_max=0.2, detect_hopf=False))
+    assert_branch_consistent(no_hopf, check_special_changes=True)
+    assert kinds(no_hopf) == ["EP", "EP"]
+    assert no_hopf.n_unstable[0] == 0 and no_hopf.n_unstable[-1] == 2  # still counted

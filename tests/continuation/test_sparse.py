@@ -31,6 +31,8 @@ def check_fold(br, N: int) -> None:
     lam_ref, umax_ref = BRATU[N]
     assert_branch_consistent(br)
     assert br.status is Status.REACHED_STATE_BOUND
+    # landed on the state bound (the symmetric twin node agrees up to rounding)
+    assert 3.0 in br.x[-1] and abs(br.x[-1].max() - 3.0) < 1e-12
     (lp,) = br.points("LP")
     assert lp.converged
     assert abs(lp.p[0] - lam_ref) < 1e-8
