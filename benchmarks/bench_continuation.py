@@ -110,10 +110,64 @@ def bench_bratu50() -> list[Row]:
 
 # Fold/Hopf curve and cycle sections are added below this line by their modules' authors.
 
+
+# -- two-parameter fold and Hopf curves (continuation._codim2) ----------------------------------
+def _curve_row(problem: str, variant: str, curve, t0: float, baseline: str = "") -> Row:
+    c = curve.counters
+    i, j = curve.params
+    special = " ".join(
+        f"{p.label}@({p.p[i]:.3g},{p.p[j]:.3g})" for p in curve.special_points if p.kind != "EP"
+    )
+    return Row(
+        problem,
+        variant,
+        time.perf_counter() - t0,
+        len(curve),
+        int(c["nfev"]),
+        int(c["njev"]),
+        int(c["newton_iterations"]),
+        int(c["rejected_steps"]),
+        special,
+        baseline,
+    )
+
+
+def bench_bt_curves() -> list[Row]:
+    """The ab-type two-parameter fold and Hopf curves of the Bogdanov-Takens normal form.
+
+    ``x' = y, y' = b1 + b2 x + x^2 - x y``: fold curve ``b1 = b2^2 / 4`` and Hopf curve
+    ``b1 = 0`` (``b2 < 0``) through BT at (0, 0), ``b2`` in [-1, 1], analytic vs FD Jacobian.
+    """
+    from continuation import SpecialPoint, continue_fold, continue_hopf
+
+    def f(x, p):
+        return np.array([x[1], p[0] + p[1] * x[0] + x[0] ** 2 - x[0] * x[1]])
+
+    def J(x, p):
+        return np.array([[0.0, 1.0], [p[1] + 2 * x[0] - x[1], -x[0]]])
+
+    rows = []
+    settings = Settings(ds=0.01, ds_max=0.1)
+    for jac in (True, False):
+        variant = "analytic jac" if jac else "FD jac"
+        base = "" if jac else "analytic jac"
+        prob = Problem(f, [0.25, 0.0], [0.0625, -0.5], jac=J if jac else None)
+        lp = SpecialPoint("LP", 0, [0.25, 0.0], [0.0625, -0.5], True)
+        t0 = time.perf_counter()
+        fold = continue_fold(prob, lp, (0, 1), [(-1.0, 1.0), (-1.0, 1.0)], settings)
+        rows.append(_curve_row("BT fold curve", variant, fold, t0, base))
+        hb = SpecialPoint("HB", 0, [0.0, 0.0], [0.0, -0.5], True, data={"omega": np.sqrt(0.5)})
+        t0 = time.perf_counter()
+        hopf = continue_hopf(prob, hb, (0, 1), [(-1.0, 1.0), (-1.0, 1.0)], settings)
+        rows.append(_curve_row("BT Hopf curve", variant, hopf, t0, base))
+    return rows
+
+
 SECTIONS: dict[str, Callable[[], list[Row]]] = {
     "lorenz_equilibria": bench_lorenz_equilibria,
     "bratu50": bench_bratu50,
 }
+SECTIONS["bt_curves"] = bench_bt_curves
 
 
 def _print(rows: list[Row]) -> None:
