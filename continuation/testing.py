@@ -40,7 +40,8 @@ def assert_branch_consistent(
       it (``arclength[index] == bracket[0]``), its located point lies near the chord of the
       bracket, ``unstable_change`` equals the counts at the bracket ends, and the count changes
       by 1 at LP and BP and by 2 at HB (a BP where the parameter turns, the bifurcating branch
-      of a pitchfork, may change it by 0 instead); converged LP/BP/HB satisfy ``f = 0``;
+      of a pitchfork, may change it by 0 instead); converged LP/BP/HB satisfy ``f = 0`` and
+      have their critical eigenvalue (0, or ``±i omega`` at HB) within ``1e-6 max(1, max|λ|)``;
     * the first and last special points are EP at the ends; labels are unique.
 
     Parameters
@@ -138,3 +139,11 @@ def assert_branch_consistent(
         if prob is not None and sp.converged and sp.kind in ("LP", "BP", "HB"):
             r = float(np.max(np.abs(prob.rhs(sp.x, sp.p))))
             assert r <= tol, f"{sp.label}: |f| = {r:.3e} at the located point"
+        lam_sp = np.asarray(sp.eigenvalues)
+        lam_sp = lam_sp[np.isfinite(lam_sp)]
+        if sp.converged and lam_sp.size and sp.kind in ("LP", "BP", "HB"):
+            scale = max(1.0, float(np.max(np.abs(lam_sp))))
+            # the critical eigenvalue(s) at the located point: 0 at LP/BP, ±iω at HB
+            target = 1j * float(sp.data["omega"]) if sp.kind == "HB" else 0.0
+            gap = float(np.min(np.abs(lam_sp - target)))
+            assert gap <= 1e-6 * scale, f"{sp.label}: no eigenvalue near {target} (gap {gap:.2e})"

@@ -46,9 +46,10 @@ def check_fold(br, N: int) -> None:
     assert set(sp.kind for sp in br.special_points) == {"EP", "LP"}
 
 
+@pytest.mark.parametrize("sparse", [False, True], ids=["dense", "sparse"])
 @pytest.mark.parametrize("N", [10, 15])
-def test_bratu_small_dense(N: int) -> None:
-    check_fold(bratu_branch(N, sparse=False), N)
+def test_bratu_small(N: int, sparse: bool) -> None:
+    check_fold(bratu_branch(N, sparse=sparse), N)
 
 
 @pytest.mark.parametrize("direction", ["both", "forward", "backward"])
