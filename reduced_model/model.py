@@ -707,6 +707,16 @@ class GroundModel:
             retrim=do_trim,
         )
 
+    # -- time domain ------------------------------------------------------------------------
+    def simulate(self, x_init: Any, t_end: float, steer: Any = None, **kw: Any) -> Any:
+        """Time-domain run of the full 15-state system: delegates to
+        :func:`reduced_model.simulate.simulate` (``simulate(self, x_init, t_end, steer, **kw)``)
+        and returns its :class:`~reduced_model.timeseries.TimeSeries`.
+        """
+        from .simulate import simulate as _simulate
+
+        return _simulate(self, x_init, t_end, steer, **kw)
+
     # -- symmetry ---------------------------------------------------------------------------
     @staticmethod
     def mirror(x: Any) -> np.ndarray:

@@ -294,3 +294,13 @@ def test_vector_field_thrust_free_and_bad_names() -> None:
         MODEL.vector_field(free=("nonsense",))
     with pytest.raises(ValueError, match="m_piston_n"):
         MODEL.vector_field(free=("m_piston_n",))
+
+
+def test_simulate_delegates_and_the_trim_stays_put() -> None:
+    # the straight-run trim is an equilibrium of the full system: a run from it does not move
+    x0 = np.concatenate([TRIM.x, [0.0, 0.0, 0.0]])
+    ts = MODEL.simulate(x0, 2.0, 0.0)
+    assert ts.t[-1] == pytest.approx(2.0)
+    assert np.abs(ts.channels["V"] - 77.0).max() <= 1e-7
+    assert np.abs(ts.channels["P_n"] - TRIM.loads[0]).max() <= 1e-5 * TRIM.loads[0]
+    np.testing.assert_allclose(ts.channels["X"][-1], 2.0 * 77.0, rtol=1e-8)
