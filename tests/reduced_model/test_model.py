@@ -303,4 +303,5 @@ def test_simulate_delegates_and_the_trim_stays_put() -> None:
     assert ts.t[-1] == pytest.approx(2.0)
     assert np.abs(ts.channels["V"] - 77.0).max() <= 1e-7
     assert np.abs(ts.channels["P_n"] - TRIM.loads[0]).max() <= 1e-5 * TRIM.loads[0]
-    np.testing.assert_allclose(ts.channels["X"][-1], 2.0 * 77.0, rtol=1e-8)
+    # horizontal ground speed: (u, 0, u tan(theta0)) rotated by C_gb gives u / cos(theta0)
+    np.testing.assert_allclose(ts.channels["X"][-1], 2.0 * 77.0 / math.cos(TRIM.theta0), rtol=1e-8)
