@@ -40,7 +40,8 @@ class Branch:
     param : int
         Index of the continuation parameter in ``p``.
     arclength : ndarray, shape (k,)
-        Pseudo-arclength (Euclidean norm in ``(x, p[param])``) from the first point.
+        Pseudo-arclength from the first point: chord lengths in ``(x, p[param])`` in the
+        Euclidean norm, or the weighted one when the run was given ``weights``.
     tangents : ndarray, shape (k, n + 1)
         Unit tangents in ``(x, p[param])`` along the order of the branch.
     eigenvalues : ndarray, shape (k, n), complex

@@ -859,17 +859,18 @@ def _run(
     make_stop,
     tangent0: np.ndarray | None,
     progress: ProgressFn | None,
+    weights: np.ndarray | None = None,
 ) -> CurveRun:
     n = ev.n
     cb = None if progress is None else (lambda k, y: progress(k, float(y[n])))
     first = continue_curve(
         ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[0],
-        stop=make_stop(y0), progress=cb,
+        stop=make_stop(y0), progress=cb, weights=weights,
     )  # fmt: skip
     if len(directions) == 2 and first.status is not Status.CLOSED_LOOP and len(first) > 0:
         second = continue_curve(
             ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[1],
-            stop=make_stop(y0), progress=cb,
+            stop=make_stop(y0), progress=cb, weights=weights,
         )  # fmt: skip
         if len(second) > 0:
             return join_runs(second, first) if directions[0] == 1 else join_runs(first, second)
@@ -885,6 +886,8 @@ def continue_equilibria(
     state_bounds: Sequence[tuple[float, float]] | np.ndarray | None = None,
     events: Sequence[Event] = (),
     progress: ProgressFn | None = None,
+    *,
+    weights: Sequence[float] | np.ndarray | None = None,
 ) -> Branch:
     """Continue a branch of equilibria ``f(x, p) = 0`` in one parameter.
 
@@ -909,6 +912,10 @@ def continue_equilibria(
         User test functions; their sign changes become special points.
     progress : callable, optional
         ``progress(step, parameter_value)`` after each accepted step.
+    weights : sequence of n + 1 positive floats, optional
+        Weights of the arclength inner product on ``(x, p[param])`` (default all ones), e.g.
+        to balance states and parameter of very different scales; step sizes and the
+        branch's arclength are measured in this norm.
 
     Returns
     -------
@@ -947,6 +954,14 @@ def continue_equilibria(
             raise ContinuationError(
                 f"state_bounds must be {n} pairs (lo, hi) with lo < hi, got {state_bounds!r}"
             )
+    w = None
+    if weights is not None:
+        w = np.array(weights, dtype=float)
+        if w.shape != (n + 1,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ContinuationError(
+                f"weights must be {n + 1} positive finite numbers (states, then the "
+                f"parameter), got {weights!r}"
+            )
     ev = _Evaluator(prob, index, prob.p0)
     y_guess = ev.y_of(prob.x0, prob.p0)
     e_last = np.zeros(n + 1)
@@ -975,7 +990,7 @@ def continue_equilibria(
     else:
         dirs = [1, -1]
     stop = _make_stop(ev, lo, hi, sb)
-    run = _run(ev, y0, settings, dirs, stop, None, progress)
+    run = _run(ev, y0, settings, dirs, stop, None, progress, w)
     if len(run) == 0:
         run = CurveRun(
             ys=y0[None, :], tangents=e_last[None, :], s=[0.0], status=run.status,

@@ -25,6 +25,7 @@ from benchmark_problems import (
 
 from continuation import (
     Branch,
+    ContinuationError,
     Event,
     Problem,
     Settings,
@@ -295,3 +296,21 @@ def test_detection_switches() -> None:
     assert_branch_consistent(no_hopf, check_special_changes=True)
     assert kinds(no_hopf) == ["EP", "EP"]
     assert no_hopf.n_unstable[0] == 0 and no_hopf.n_unstable[-1] == 2  # still counted
+
+
+def test_weights_balance_state_and_parameter() -> None:
+    # Weight 100 on the parameter: the same steps cover 10x less parameter range per unit
+    # arclength; the arclength is measured in the weighted norm and the Hopf point is the same.
+    prob = brusselator(1.0, 1.0)
+    w = np.array([1.0, 1.0, 100.0])
+    s = Settings(ds_max=0.2, max_steps=400)
+    plain = continue_equilibria(prob, "B", (0.5, 3.0), s)
+    weighted = continue_equilibria(prob, "B", (0.5, 3.0), s, weights=w)
+    assert_branch_consistent(weighted)
+    chords = np.diff(np.column_stack([weighted.x, weighted.param_values]), axis=0)
+    np.testing.assert_allclose(np.diff(weighted.arclength), np.sqrt(chords**2 @ w), rtol=1e-12)
+    assert len(weighted) > 3 * len(plain)
+    (hb_w,), (hb_p,) = weighted.points("HB"), plain.points("HB")
+    assert abs(hb_w.p[1] - 2.0) < 1e-8 and abs(hb_p.p[1] - 2.0) < 1e-8
+    with pytest.raises(ContinuationError, match=r"weights must be 3 positive finite numbers"):
+        continue_equilibria(prob, "B", (0.5, 3.0), s, weights=[1.0, 1.0])
