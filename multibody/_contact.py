@@ -44,7 +44,16 @@ class Contact(NamedTuple):
     """Horizontal wheel lateral axis, pointing left, in piston axes (Exudyn frame)."""
 
 
-def contact(M: Any, d: Any, rot: Any, vel: Any, angvel: Any, radius: float) -> Contact:
+def contact(
+    M: Any,
+    d: Any,
+    rot: Any,
+    vel: Any,
+    angvel: Any,
+    radius: float,
+    steer_cos: Any = 1.0,
+    steer_sin: Any = 0.0,
+) -> Contact:
     """Evaluate the contact kinematics (see the module docstring for the argument meanings).
 
     Parameters
@@ -56,6 +65,10 @@ def contact(M: Any, d: Any, rot: Any, vel: Any, angvel: Any, radius: float) -> C
         relative angular velocity in marker-0 axes, as Exudyn supplies them.
     radius : float
         Unloaded tyre radius R [m]: the contact marker sits R below the axle on the strut axis.
+    steer_cos, steer_sin : float
+        Cosine and sine of the wheel's rotation about the strut axis (piston z) relative to the
+        piston x axis, Exudyn sense (a right turn is a negative angle); 1, 0 for an unsteered
+        wheel.
     """
     a, b = rot[0], rot[1]
     # Ground z-axis in piston axes: third row of the piston rotation matrix = relative rotation
@@ -77,10 +90,11 @@ def contact(M: Any, d: Any, rot: Any, vel: Any, angvel: Any, radius: float) -> C
     # v = v_c + ω × (δ e_z).
     vcx = vcx + wy * delta
     vcy = vcy - wx * delta
-    # Wheel heading: piston body x (the nose piston is rotated by the steering joint), projected
+    # Wheel heading: piston x rotated by the steering angle about the strut axis, projected
     # into the ground plane; lateral axis n × heading (points left, Exudyn frame).
-    k = M.sqrt(1.0 - n0 * n0)
-    ex0, ex1, ex2 = (1.0 - n0 * n0) / k, -n0 * n1 / k, -n0 * n2 / k
+    en = steer_cos * n0 + steer_sin * n1
+    k = M.sqrt(1.0 - en * en)
+    ex0, ex1, ex2 = (steer_cos - en * n0) / k, (steer_sin - en * n1) / k, -en * n2 / k
     ey0 = n1 * ex2 - n2 * ex1
     ey1 = n2 * ex0 - n0 * ex2
     ey2 = n0 * ex1 - n1 * ex0

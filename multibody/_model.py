@@ -6,8 +6,9 @@ Structure (exudyn_notes §1; frames in ``_frames``):
   axle). Masses and inertias from :func:`._mass.split_mass`, so that the five bodies carry exactly
   the parameter set's mass, CG and inertia in the fully extended reference pose.
 * **Struts**: an ``ObjectJointGeneric`` per gear that leaves only the translation along the strut
-  axis (fuselage body z) free. The nose joint prescribes the steering rotation about the strut
-  axis through its ``offsetUserFunction`` (a real rotation of the nose piston).
+  axis (fuselage body z) free.
+* **Steering**: the nose tyre's wheel frame is turned about the strut axis by the scheduled
+  angle inside its user function (exudyn_notes §1.7, option A; see ``_tyre_function``).
 * **Oleo**: an ``ObjectConnectorSpringDamper`` from the strut top (fuselage) to the axle
   (piston) whose ``springForceUserFunction`` evaluates the reduced model's oleo law at the
   stroke s = -ΔL and stroke rate -ΔL̇.
@@ -157,15 +158,6 @@ class MultibodyModel:
             joint = ObjectJointGeneric(
                 markerNumbers=[m_joint_f, m_joint_p], constrainedAxes=[1, 1, 0, 1, 1, 1]
             )
-            if g == "n":
-                steering = self.steering
-
-                def steer_offset(
-                    mbs: Any, t: float, itemNumber: int, pars: Any, steering: Any = steering
-                ) -> list[float]:
-                    return [0.0, 0.0, 0.0, 0.0, 0.0, steering.exudyn_angle(t)]
-
-                joint.offsetUserFunction = steer_offset
             mbs.AddObject(joint)
 
             # Oleo: strut top on the fuselage one strut length above the extended axle position.
@@ -200,7 +192,9 @@ class MultibodyModel:
                     stiffness=_ZERO6,
                     damping=_ZERO6,
                     useIntrinsicFormulation=False,
-                    springForceTorqueUserFunction=_tyre_function(self.laws.gear(g), R),
+                    springForceTorqueUserFunction=_tyre_function(
+                        self.laws.gear(g), R, self.steering if g == "n" else None
+                    ),
                 )
             )
 
@@ -308,15 +302,29 @@ def _oleo_function(law: GearLaws, guard: float, stiffness: float) -> Any:
     return springForce
 
 
-def _tyre_function(law: GearLaws, radius: float) -> Any:
-    """Rigid-body connector user function of one tyre (body form, exudyn_notes §1.5)."""
+def _tyre_function(law: GearLaws, radius: float, steering: _Steering | None) -> Any:
+    """Rigid-body connector user function of one tyre (body form, exudyn_notes §1.5).
+
+    For the nose (``steering`` given) the wheel frame is turned about the strut axis by the
+    scheduled steering angle (exudyn_notes §1.7, option A): a step in the angle is then a step
+    in a force law, which Newton handles at any size, whereas a prescribed joint rotation
+    (option B) made Newton fail for a 0.4 rad step at 8 m/s. The two options gave identical
+    trajectories in the notes; the nose piston's rotation inertia about its axis is negligible.
+    """
     vertical, side, rolling = law.vertical, law.side, law.rolling
     contact = _contact.contact
+    cos, sin = math.cos, math.sin
 
     def tyreForce(mbs: Any, t: float, itemNumber: int, displacement: Any, rotation: Any,
                   velocity: Any, angularVelocity: Any, stiffness: Any, damping: Any, rotJ0: Any,
                   rotJ1: Any, offset: Any) -> list[float]:  # fmt: skip
-        c = contact(math, displacement, rotation, velocity, angularVelocity, radius)
+        if steering is None:
+            c = contact(math, displacement, rotation, velocity, angularVelocity, radius)
+        else:
+            a = steering.exudyn_angle(t)
+            c = contact(
+                math, displacement, rotation, velocity, angularVelocity, radius, cos(a), sin(a)
+            )
         P = vertical(c.delta, c.delta_rate)
         f_lat = side(c.v_long, c.v_lat, P)  # along the wheel's right-hand axis
         f_long = rolling(c.v_long, P)

@@ -37,7 +37,7 @@ from reduced_model.simulate import SimulationLimits
 from reduced_model.timeseries import RunStatus, TestPoint, TimeSeries, settled
 
 from . import _contact
-from ._frames import euler_from_exudyn
+from ._frames import euler_from_exudyn, steer_to_exudyn
 from ._mass import GEARS, tyre_radius
 from ._model import MultibodyModel, Pose
 
@@ -311,7 +311,8 @@ class _Runner:
             return False
         for g in GEARS:
             args = [mbs.GetSensorValues(s) for s in m._s_tyre[g]]
-            c = _contact.contact(math, *args, tyre_radius(m.params, g))
+            a = m.steering.exudyn_angle(t) if g == "n" else 0.0
+            c = _contact.contact(math, *args, tyre_radius(m.params, g), math.cos(a), math.sin(a))
             load = m.laws.gear(g).vertical(c.delta, c.delta_rate)
             if load >= lim.liftoff_load:
                 ph.airborne_since.pop(g, None)
@@ -439,14 +440,15 @@ def recorded_timeseries(
         "q": q_,
         "Z": -pos[:, 3],
     }
+    steer = model.steering
     for g in GEARS:
         dist = np.asarray(mbs.GetSensorStoredData(model._s_oleo[g]))[:n, 1]
         ch[f"s_{g}"] = model._strut_length[g] - dist
         args = [np.asarray(mbs.GetSensorStoredData(s))[:n, 1:].T for s in model._s_tyre[g]]
-        c = _contact.contact(np, *args, tyre_radius(model.params, g))
+        a = np.where(t >= steer.t_step, steer_to_exudyn(steer.angle), 0.0) if g == "n" else 0.0
+        c = _contact.contact(np, *args, tyre_radius(model.params, g), np.cos(a), np.sin(a))
         ch[f"P_{g}"] = np.asarray(model.laws.gear(g).vertical(c.delta, c.delta_rate), dtype=float)
         ch[f"slip_{g}"] = np.arctan2(c.v_lat, c.v_long)
-    steer = model.steering
     ch["steer"] = np.where(t >= steer.t_step, steer.angle, 0.0)
     return TimeSeries(
         t=t[keep],

@@ -144,6 +144,13 @@ def test_contact_kinematics_against_direct_geometry() -> None:
         omega = rng.uniform(-1, 1, 3)
         args = _connector_arguments(A, p_c, v_c, omega)
         got = _contact.contact(math, *args, R)
+        # the same wheel, unsteered piston, steering applied inside the contact frame
+        A0 = rotation_to_exudyn(reduced_rotation(phi, theta, psi))
+        args0 = _connector_arguments(A0, p_c, v_c, omega)
+        steered = _contact.contact(math, *args0, R, math.cos(steer), math.sin(steer))
+        for name in ("delta", "delta_rate", "v_long", "v_lat"):
+            assert getattr(steered, name) == pytest.approx(getattr(got, name), abs=1e-10)
+        assert np.allclose(A0 @ np.array(steered.e_long), A @ np.array(got.e_long), atol=1e-12)
         # direct: axle R above the contact marker along the body z axis
         e3 = A[:, 2]
         axle = p_c + R * e3
