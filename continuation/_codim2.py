@@ -19,6 +19,13 @@ Second derivatives of ``f`` in the Jacobians of these systems come from central 
 of the Jacobian ``f_x`` (analytic when the problem has one). Linear algebra is dense: these
 curves are for state dimensions up to a few hundred.
 
+Accuracy: points satisfy ``|f|_inf <= newton_tol``; the augmented equation is scaled so that
+its tolerance is not below its own noise floor, ``~eps_J |A|`` for folds and
+``~2 omega eps_J |A| + 10 eps |A|^2`` for Hopf curves (``eps_J`` the relative error of
+``f_x``: ``10 eps`` analytic, ``eps^(2/3)`` finite differences). Working with ``A^2`` thus
+costs accuracy on stiff fields: with ``|A| ~ 1e4`` the Hopf parameters are good to ~1e-8
+(measured on a 12-state embedding of the Brusselator), against ~1e-10 for ``|A| ~ 1``.
+
 Codimension-2 points are detected by sign changes of test functions between consecutive points
 and located by Newton's method on the defining system (the curve equations plus the test
 function), starting from the secant estimate in the bracket:
@@ -256,6 +263,19 @@ class _Field:
         return (self.A(x, pp) - self.A(x, pm)) / (2 * h)
 
 
+def _solve_both(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``M^-1 rhs`` and ``M^-T rhs``; NaN when ``M`` is exactly singular (the corrector then
+    treats the point as failed and shortens the step)."""
+    if not np.all(np.isfinite(M)):
+        nan = np.full(rhs.shape, np.nan)
+        return nan, nan.copy()
+    try:
+        return np.linalg.solve(M, rhs), np.linalg.solve(M.T, rhs)
+    except np.linalg.LinAlgError:
+        nan = np.full(rhs.shape, np.nan)
+        return nan, nan.copy()
+
+
 def _unstable_count(ev: np.ndarray, settings: Settings) -> int:
     tol = getattr(settings, "stability_tol", 1e-8)
     scale = max(1.0, float(np.max(np.abs(ev)))) if ev.size else 1.0
@@ -325,11 +345,9 @@ class _FoldSystem(_System):
         M[:n, :n] = A
         M[:n, n] = self.b
         M[n, :n] = self.c
-        lu = sla.lu_factor(M, check_finite=False)
         rhs = np.zeros(n + 1)
         rhs[n] = 1.0
-        sol = sla.lu_solve(lu, rhs, check_finite=False)
-        solt = sla.lu_solve(lu, rhs, trans=1, check_finite=False)
+        sol, solt = _solve_both(M, rhs)
         return sol[:n], solt[:n], sol[n]
 
     def null_vectors(self, y: np.ndarray, A: np.ndarray | None = None):
@@ -407,11 +425,9 @@ class _HopfSystem(_System):
         M[:n, :n] = A @ A + kappa * np.eye(n)
         M[:n, n:] = self.B
         M[n:, :n] = self.C.T
-        lu = sla.lu_factor(M, check_finite=False)
         rhs = np.zeros((n + 2, 2))
         rhs[n:, :] = np.eye(2)
-        sol = sla.lu_solve(lu, rhs, check_finite=False)
-        solt = sla.lu_solve(lu, rhs, trans=1, check_finite=False)
+        sol, solt = _solve_both(M, rhs)
         return sol[:n], solt[:n], sol[n:]
 
     def residual(self, y: np.ndarray) -> np.ndarray:
@@ -683,7 +699,6 @@ def _nearest(ev: np.ndarray, target: complex) -> complex:
 def _continue(
     system: _AnySystem,
     prob: Problem,
-    start: SpecialPoint,
     y0: np.ndarray,
     bounds,
     settings: Settings,
@@ -703,7 +718,7 @@ def _continue(
     }
     if len(run) == 0:
         counters.update(nfev=F.nfev, njev=F.njev, wall_time=time.perf_counter() - t_start)
-        return _empty_curve(system, prob, start, settings, bounds, run, counters)
+        return _empty_curve(system, prob, settings, bounds, run, counters)
     ys = run.ys
     k = ys.shape[0]
     is_hopf = system.kind == "HB"
@@ -797,7 +812,7 @@ def _relabel(s_: SpecialPoint, label: str) -> SpecialPoint:
     )
 
 
-def _empty_curve(system, prob, start, settings, bounds, run, counters) -> Curve:
+def _empty_curve(system, prob, settings, bounds, run, counters) -> Curve:
     n, m = prob.n, prob.m
     is_hopf = system.kind == "HB"
     empty = np.empty(0)
@@ -839,7 +854,7 @@ def _point_info(system: _AnySystem, y: np.ndarray, settings: Settings) -> _Point
         v, w, _, _ = system.null_vectors(y, A)
         nv, nw = np.linalg.norm(v), np.linalg.norm(w)
         tests["BT"] = float(w @ v) / (nv * nw)
-        forms = MultilinearForms(F.prob, x, p)
+        forms = MultilinearForms(F.prob, x, p, jacobian=A)
         tests["CP"] = float(w @ forms.B(v, v)) / (nw * nv * nv)
         F.nfev += forms.nfev
         F.njev += forms.njev
@@ -854,10 +869,10 @@ def _point_info(system: _AnySystem, y: np.ndarray, settings: Settings) -> _Point
         extra["rest"] = rest
         if kappa > 0:
             omega = float(np.sqrt(kappa))
-            forms = MultilinearForms(F.prob, x, p)
+            forms = MultilinearForms(F.prob, x, p, jacobian=A)
             l1 = first_lyapunov_coefficient(F.prob, x, p, omega, forms=forms)
             F.nfev += forms.nfev
-            F.njev += forms.njev + 1
+            F.njev += forms.njev
             extra["l1"] = l1
             tests["GH"] = l1
             tests["ZH"] = _prod_sign(rest)
@@ -1103,7 +1118,7 @@ def continue_fold(
     system = _FoldSystem(F, p0, settings.newton_tol, b, c)
     system.set_scale(A)
     y0 = np.concatenate([x0, [p0[i], p0[j]]])
-    return _continue(system, prob, lp, y0, bnds, settings, direction, progress)
+    return _continue(system, prob, y0, bnds, settings, direction, progress)
 
 
 def continue_hopf(
@@ -1162,4 +1177,4 @@ def continue_hopf(
     system.set_scale(A, omega**2)
     y0 = np.concatenate([x0, [p0[i], p0[j], omega**2]])
     system.choose_pair(y0)
-    return _continue(system, prob, hb, y0, bnds, settings, direction, progress)
+    return _continue(system, prob, y0, bnds, settings, direction, progress)

@@ -84,6 +84,8 @@ class MultilinearForms:
     scale : float
         Length (in state units) on which the nonlinearity of ``f`` varies; the difference
         steps are proportional to it (default 1).
+    jacobian : ndarray, optional
+        ``f_x(x, p)`` when the caller already has it (dense, shape ``(n, n)``).
 
     Attributes
     ----------
@@ -91,7 +93,15 @@ class MultilinearForms:
         Evaluations of ``f`` and of the Jacobian so far.
     """
 
-    def __init__(self, prob: Problem, x: np.ndarray, p: np.ndarray, *, scale: float = 1.0):
+    def __init__(
+        self,
+        prob: Problem,
+        x: np.ndarray,
+        p: np.ndarray,
+        *,
+        scale: float = 1.0,
+        jacobian: np.ndarray | None = None,
+    ):
         if not (np.isfinite(scale) and scale > 0):
             raise ContinuationError(f"scale must be a positive finite number, got {scale!r}")
         self.prob = prob
@@ -101,6 +111,13 @@ class MultilinearForms:
         self.nfev = 0
         self.njev = 0
         self._A: np.ndarray | None = None
+        if jacobian is not None:
+            A = np.asarray(jacobian, dtype=float)
+            if A.shape != (self.x.size, self.x.size):
+                raise ContinuationError(
+                    f"jacobian has shape {A.shape}, expected ({self.x.size}, {self.x.size})"
+                )
+            self._A = A
 
     @property
     def A(self) -> np.ndarray:

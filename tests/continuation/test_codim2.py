@@ -436,3 +436,29 @@ def test_stiff_12_state_fold_curve_with_cusp():
     (cp,) = interior(curve)
     assert cp.kind == "CP" and np.max(np.abs(cp.p)) < 1e-6
     assert cp.data["c"] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_lorenz_hopf_curve_in_r_sigma():
+    """Hopf curve of C± in (sigma, r): r = sigma (sigma + b + 3) / (sigma - b - 1),
+    omega^2 = b (r + sigma), third eigenvalue -(sigma + b + 1) (closed forms from the
+    characteristic polynomial); l1 at sigma = 10 is the published value (benchmarks.md)."""
+    from test_normal_forms import LORENZ_L1, lorenz, lorenz_jac
+
+    b, r = 8 / 3, 470 / 19
+    xs = np.sqrt(b * (r - 1))
+    x0, p0 = [xs, xs, r - 1], [r, b, 10.0]
+    prob = Problem(lorenz, x0, p0, jac=lorenz_jac, names=("r", "b", "sigma"))
+    hb = SpecialPoint("HB", 0, x0, p0, True, data={"omega": np.sqrt(1760 / 19)})
+    curve = continue_hopf(
+        prob, hb, ("sigma", "r"), [(6.0, 20.0), (1.0, 400.0)], Settings(ds=0.05, ds_max=2.0)
+    )
+    assert_curve_consistent(curve)
+    s, rr = curve.p[:, 2], curve.p[:, 0]
+    assert np.max(np.abs(rr - s * (s + b + 3) / (s - b - 1)) / rr) < 1e-10
+    assert np.max(np.abs(curve.omega**2 - b * (rr + s)) / curve.omega**2) < 1e-10
+    third = curve.eigenvalues[np.arange(len(curve)), np.argmin(np.abs(curve.eigenvalues.imag), 1)]
+    assert np.max(np.abs(third - (-(s + b + 1)))) < 1e-8
+    assert curve.l1[curve.start_index] == pytest.approx(LORENZ_L1, rel=1e-6)
+    assert np.all(curve.l1 > 0)  # subcritical all along: no GH
+    assert interior(curve) == []
+    assert s.min() == pytest.approx(6.0) and s.max() == pytest.approx(20.0)
