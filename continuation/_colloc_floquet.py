@@ -35,6 +35,10 @@ _COUPLING_TOL = 1e-12
 # closer ones may stay inside a cluster (solved as a small dense block).
 _SEPARATION = np.log(10.0)
 _MAX_SWEEPS = 60
+# Plain product when prod ||M_j||_F <= 1e4 (errors ~ K eps 1e4 ~ 1e-10).
+_LOG_PLAIN_PRODUCT = np.log(1e4)
+# Multipliers below this modulus matter only as "deep inside the circle" (stability, tests).
+_LOG_NEGLIGIBLE = np.log(1e-3)
 
 
 def interval_maps(col: Collocation, T: float, Jx: np.ndarray) -> np.ndarray:
@@ -79,23 +83,42 @@ def _scaled_block_product(Rs: np.ndarray, a: int, b: int) -> tuple[np.ndarray, f
     return P, log_scale
 
 
-def multipliers_from_maps(Ms: np.ndarray) -> tuple[np.ndarray, int]:
+def multipliers_from_maps(
+    Ms: np.ndarray, Q0: np.ndarray | None = None
+) -> tuple[np.ndarray, int, np.ndarray | None]:
     """Eigenvalues of ``M_{K-1} ... M_0`` by periodic orthogonal iteration.
 
     Parameters
     ----------
     Ms : ndarray
         Factors ``(K, n, n)``, applied in the order ``Ms[0]`` first.
+    Q0 : ndarray, optional
+        Orthogonal starting basis, e.g. the final one of a neighbouring orbit on the branch:
+        the iteration then starts next to its fixed point and needs about two sweeps.
 
     Returns
     -------
     mu : ndarray
         The ``n`` multipliers, complex, sorted by decreasing modulus.
     sweeps : int
-        Number of sweeps over the period used.
+        Number of sweeps over the period used (0: the plain product was safe).
+    Q : ndarray or None
+        Final orthogonal basis (a warm start for the next call), None for the plain product.
     """
     K, n, _ = Ms.shape
-    Q_start = np.eye(n)
+    # When the factors cannot amplify rounding errors (the product of their norms is
+    # moderate), the plain product is backward stable enough: its eigenvalues carry errors
+    # of at most ~K eps prod ||M_j||, and it costs one pass. Otherwise iterate.
+    log_norm_bound = float(np.sum(np.log(np.linalg.norm(Ms, axis=(1, 2)))))
+    if log_norm_bound <= _LOG_PLAIN_PRODUCT:
+        P = np.eye(n)
+        for M in Ms:
+            P = M @ P
+        mu = np.linalg.eigvals(P).astype(complex)
+        return mu[np.argsort(-np.abs(mu), kind="stable")], 0, Q0
+    Q_start = np.eye(n) if Q0 is None else Q0
+    # from the identity the ordering by modulus needs a sweep to settle
+    min_sweeps = 2 if Q0 is None else 1
     with np.errstate(divide="ignore"):
         for sweep in range(1, _MAX_SWEEPS + 1):
             Q = Q_start
@@ -109,7 +132,7 @@ def multipliers_from_maps(Ms: np.ndarray) -> tuple[np.ndarray, int]:
             logd = np.sum(np.log(np.abs(np.einsum("gii->gi", Rs))), axis=0)
             boundaries = _converged_boundaries(W, logd)
             Q_start = Q
-            if sweep >= 2 and _all_separated_converged(boundaries, logd):
+            if sweep >= min_sweeps and _all_separated_converged(boundaries, logd):
                 break
     cuts = [0, *[b for b in range(1, n) if boundaries[b]], n]
     mu = []
@@ -122,7 +145,7 @@ def multipliers_from_maps(Ms: np.ndarray) -> tuple[np.ndarray, int]:
         mu.extend(ev * np.exp(log_scale))
     mu = np.asarray(mu, dtype=complex)
     order = np.argsort(-np.abs(mu), kind="stable")
-    return mu[order], sweep
+    return mu[order], sweep, Q_start
 
 
 def _converged_boundaries(W: np.ndarray, logd: np.ndarray) -> np.ndarray:
@@ -141,18 +164,27 @@ def _converged_boundaries(W: np.ndarray, logd: np.ndarray) -> np.ndarray:
 
 
 def _all_separated_converged(ok: np.ndarray, logd: np.ndarray) -> bool:
-    """Every split that looks separated (moduli ratio > 10) has converged."""
+    """Every split that looks separated (moduli ratio > 10) has converged.
+
+    Splits among multipliers that are all negligible (below ``_NEGLIGIBLE`` in modulus) are
+    exempt: their values do not matter for stability or detection, and stiff problems have
+    many of them whose subspaces converge slowly in floating point.
+    """
     if np.any(np.diff(logd) > _SEPARATION):
         return False  # the ordering by modulus has not settled yet
     for b in range(1, logd.size):
+        if np.min(logd[:b]) < _LOG_NEGLIGIBLE:
+            break
         if np.min(logd[:b]) - np.max(logd[b:]) > _SEPARATION and not ok[b]:
             return False
     return True
 
 
-def floquet_multipliers(col: Collocation, T: float, Jx: np.ndarray) -> tuple[np.ndarray, int]:
+def floquet_multipliers(
+    col: Collocation, T: float, Jx: np.ndarray, Q0: np.ndarray | None = None
+) -> tuple[np.ndarray, int, np.ndarray | None]:
     """Floquet multipliers of the collocated orbit (see the module docstring)."""
-    return multipliers_from_maps(interval_maps(col, T, Jx))
+    return multipliers_from_maps(interval_maps(col, T, Jx), Q0)
 
 
 def trivial_index(mu: np.ndarray) -> int:

@@ -574,12 +574,15 @@ def continue_cycles(
             period_bound=period_bound,
         )
 
+    # the periodic QR iteration starts from the basis of the previous orbit
+    warm: list[np.ndarray | None] = [None]
+
     def multipliers(c: Collocation, u: np.ndarray, Jx: np.ndarray) -> np.ndarray:
         if not st.compute_eigenvalues:
             return np.full(prob.n, np.nan + 0j)
         _, T, _ = c.split(u)
         with np.errstate(over="ignore", divide="ignore"):
-            mu, sweeps = floquet_multipliers(c, T, Jx)
+            mu, sweeps, warm[0] = floquet_multipliers(c, T, Jx, warm[0])
         counter["floquet_sweeps"] += sweeps
         return mu
 
