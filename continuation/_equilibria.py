@@ -101,7 +101,16 @@ class _Evaluator:
 
     # evaluations
     def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        F = self.prob.rhs(x, p)
+        try:
+            F = self.prob.rhs(x, p)
+        except ContinuationError:
+            raise
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            # A field undefined there (log of a negative number, a failed inner solve...) is
+            # a failed evaluation, handled like NaN by the corrector: the branch ends with a
+            # status instead of losing the points computed so far.
+            logger.warning("f raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full(self.n, np.nan)
         if F.shape != (self.n,):
             raise ContinuationError(
                 f"f(x, p) returned shape {F.shape}, expected ({self.n},) (the state shape)"
@@ -110,13 +119,25 @@ class _Evaluator:
 
     def A(self, x: np.ndarray, p: np.ndarray) -> np.ndarray | sp.csc_matrix:
         self.njev += 1
-        J = self.prob.jac_x(x, p)
+        try:
+            J = self.prob.jac_x(x, p)
+        except ContinuationError:
+            raise
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            logger.warning("jac raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full((self.n, self.n), np.nan)
         if J.shape != (self.n, self.n):
             raise ContinuationError(f"jac(x, p) returned shape {J.shape}, expected {(self.n,) * 2}")
         return J
 
     def fp(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        col = np.asarray(self.prob.jac_p(x, p, self.param), dtype=float).reshape(-1)
+        try:
+            col = np.asarray(self.prob.jac_p(x, p, self.param), dtype=float).reshape(-1)
+        except ContinuationError:
+            raise
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            logger.warning("dfdp raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full(self.n, np.nan)
         if col.shape != (self.n,):
             raise ContinuationError(f"dfdp column has shape {col.shape}, expected ({self.n},)")
         return col

@@ -217,12 +217,18 @@ def test_events_located_on_the_branch() -> None:
     assert order == ["EP1", "SIN1", "HB1", "SIN2", "YHIGH1", "EP2"]
 
 
-def test_newton_failure_mid_branch_keeps_points() -> None:
-    # f becomes NaN beyond B = 2.5: the corrector fails there, the points so far are kept.
+@pytest.mark.parametrize("failure", ["nan", "raise"])
+def test_newton_failure_mid_branch_keeps_points(failure: str, caplog) -> None:
+    # f becomes NaN (or raises) beyond B = 2.5: the corrector fails there, the points so far
+    # are kept.
     base = brusselator(1.0, 1.0)
 
     def f(x, p):
-        return base.f(x, p) if p[1] <= 2.5 else np.full(2, np.nan)
+        if p[1] <= 2.5:
+            return base.f(x, p)
+        if failure == "raise":
+            raise ValueError("math domain error")
+        return np.full(2, np.nan)
 
     prob = Problem(f, base.x0, base.p0, jac=base.jac, names=base.names)
     br = continue_equilibria(prob, "B", (0.5, 3.0), Settings(ds_max=0.2), direction="forward")
@@ -233,6 +239,8 @@ def test_newton_failure_mid_branch_keeps_points() -> None:
     assert br.param_values[-1] > 2.5 - 1e-3  # it got as close as the minimum step allows
     assert len(br.points("HB")) == 1  # the Hopf point before the failure is still found
     assert br.rejected_steps > 0
+    if failure == "raise":
+        assert any("f raised ValueError" in r.getMessage() for r in caplog.records)
 
 
 def test_branch_is_immutable_and_exports() -> None:
