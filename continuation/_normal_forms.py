@@ -320,6 +320,11 @@ def _hopf_setup(prob, x, p, omega, q, pvec, forms):
     else:
         q = np.asarray(q, dtype=complex)
         pvec = np.asarray(pvec, dtype=complex)
+        n = A.shape[0]
+        if q.shape != (n,) or pvec.shape != (n,):
+            raise ContinuationError(
+                f"q and pvec must have shape ({n},), got {q.shape} and {pvec.shape}"
+            )
     return F, A, q, pvec
 
 

@@ -462,3 +462,35 @@ def test_lorenz_hopf_curve_in_r_sigma():
     assert np.all(curve.l1 > 0)  # subcritical all along: no GH
     assert interior(curve) == []
     assert s.min() == pytest.approx(6.0) and s.max() == pytest.approx(20.0)
+
+
+def saddle_block(u, v, b2):
+    """Linear block with real eigenvalues b2 ± 1: their sum crosses zero at b2 = 0 as a
+    neutral saddle (±1), which is not a bifurcation (b2 = ±1, a second zero eigenvalue, is
+    kept outside the bounds)."""
+    return np.array([b2 * u + v, u + b2 * v])
+
+
+def test_neutral_saddles_are_not_zero_hopf_or_double_hopf():
+    def fold_and_saddle(z, p):
+        return np.concatenate([[p[0] - z[0] ** 2], saddle_block(z[1], z[2], p[1])])
+
+    prob = Problem(fold_and_saddle, np.zeros(3), [0.0, -0.5])
+    curve = continue_fold(
+        prob, SpecialPoint("LP", 0, np.zeros(3), [0.0, -0.5], True), (0, 1), [(-1, 1), (-0.8, 0.8)]
+    )
+    assert_curve_consistent(curve)
+    assert curve.p[:, 1].min() == pytest.approx(-0.8) and curve.p[:, 1].max() == pytest.approx(0.8)
+    assert interior(curve) == []  # the pair sum of the rest changes sign at b2 = 0: no ZH
+
+    def hopf_and_saddle(z, p):
+        r2 = z[0] ** 2 + z[1] ** 2
+        osc = [p[0] * z[0] - z[1] - z[0] * r2, z[0] + p[0] * z[1] - z[1] * r2]
+        return np.concatenate([osc, saddle_block(z[2], z[3], p[1])])
+
+    prob = Problem(hopf_and_saddle, np.zeros(4), [0.0, -0.5])
+    hb = SpecialPoint("HB", 0, np.zeros(4), [0.0, -0.5], True, data={"omega": 1.0})
+    curve = continue_hopf(prob, hb, (0, 1), [(-1, 1), (-0.8, 0.8)], SETTINGS)
+    assert_curve_consistent(curve)
+    assert curve.p[:, 1].min() == pytest.approx(-0.8) and curve.p[:, 1].max() == pytest.approx(0.8)
+    assert interior(curve) == []  # no HH (real pair) and no ZH (det of the rest is b2^2 - 1)

@@ -298,3 +298,10 @@ def test_bad_input():
         cusp_coefficient(prob, np.zeros(2), np.zeros(3))
     with pytest.raises(ContinuationError, match="scale"):
         MultilinearForms(prob, np.zeros(1), np.zeros(3), scale=0.0)
+    with pytest.raises(ContinuationError, match="jacobian has shape"):
+        MultilinearForms(prob, np.zeros(1), np.zeros(3), jacobian=np.eye(2))
+    hopf = Problem(bautin, [0.0, 0.0], [0.0, -1.0, 0.0, 1.0, 0.0])
+    with pytest.raises(ContinuationError, match="omega"):
+        first_lyapunov_coefficient(hopf, np.zeros(2), hopf.p0, 0.0)
+    with pytest.raises(ContinuationError, match="q and pvec"):
+        first_lyapunov_coefficient(hopf, np.zeros(2), hopf.p0, 1.0, np.ones(3), np.ones(3))
