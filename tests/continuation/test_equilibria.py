@@ -322,3 +322,45 @@ def test_weights_balance_state_and_parameter() -> None:
     assert abs(hb_w.p[1] - 2.0) < 1e-8 and abs(hb_p.p[1] - 2.0) < 1e-8
     with pytest.raises(ContinuationError, match=r"weights must be 3 positive finite numbers"):
         continue_equilibria(prob, "B", (0.5, 3.0), s, weights=[1.0, 1.0])
+
+
+def test_transcritical_branch_switching() -> None:
+    # x' = p x - x^2: the branches x = 0 and x = p exchange stability at the BP (0, 0); the
+    # algebraic branching equation gives the direction (1, 1)/sqrt(2) of the second branch.
+    prob = Problem(lambda x, p: np.array([p[0] * x[0] - x[0] ** 2]), [0.01], [-1.0])
+    s = Settings(ds_max=0.1)
+    trivial = continue_equilibria(prob, 0, (-1.0, 1.0), s)
+    assert_branch_consistent(trivial)
+    (bp,) = trivial.points("BP")
+    assert bp.converged and abs(bp.p[0]) < 1e-10 and abs(bp.x[0]) < 1e-10
+    assert bp.unstable_change == (0, 1)
+    assert abs(bp.data["beta"]) < 1e-10
+    other = switch_branch(trivial, bp)
+    assert_branch_consistent(other)
+    np.testing.assert_allclose(other.x[:, 0], other.param_values, atol=1e-10)
+    assert other.param_values.min() == -1.0 and other.param_values.max() == 1.0
+    (bp2,) = other.points("BP")
+    assert abs(bp2.p[0]) < 1e-10 and sorted(bp2.unstable_change) == [0, 1]
+    np.testing.assert_array_equal(other.stable, other.param_values > 0)
+    assert other.status is Status.REACHED_BOUND
+
+
+def test_pitchfork_branch_switching_and_counts() -> None:
+    # x' = p x - x^3: the bifurcating branch p = x^2 turns at the BP; stable on both sides.
+    prob = Problem(lambda x, p: np.array([p[0] * x[0] - x[0] ** 3]), [0.0], [-0.5])
+    trivial = continue_equilibria(prob, 0, (-0.5, 1.0), Settings(ds_max=0.1))
+    assert_branch_consistent(trivial)
+    (bp,) = trivial.points("BP")
+    assert abs(bp.p[0]) < 1e-10 and bp.unstable_change == (0, 1)
+    pitch = switch_branch(trivial, "BP1")
+    assert_branch_consistent(pitch)
+    # p = x^2, to the corrector tolerance on |f| = |x| |p - x^2| (loose near x = 0)
+    xs = pitch.x[:, 0]
+    assert np.all(np.abs(xs) * np.abs(pitch.param_values - xs**2) <= 1e-10)
+    assert np.all(np.abs(pitch.param_values - xs**2)[np.abs(xs) > 0.1] <= 1e-9)
+    np.testing.assert_allclose(sorted(pitch.x[[0, -1], 0]), [-1.0, 1.0], atol=1e-12)
+    assert np.all(pitch.stable[np.abs(pitch.x[:, 0]) > 1e-3])
+    assert [sp.kind for sp in pitch.special_points] == ["EP", "BP", "EP"]
+    # cost regression bounds (work per computed point)
+    for br in (trivial, pitch):
+        assert br.njev <= 8 * len(br) + 200 and br.newton_iterations <= 3 * len(br)
