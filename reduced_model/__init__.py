@@ -73,3 +73,19 @@ __all__ += [
     "mirror_state",
     "state_index",
 ]
+
+# -- time-domain runs (reduced_model/simulate.py); the function itself stays
+# reduced_model.simulate.simulate so that the submodule name is not shadowed -----------------
+from .simulate import (  # noqa: E402
+    SimulationLimits,
+    SteerStep,
+    simulate_test_point,
+    straight_run_initial_state,
+)
+
+__all__ += [
+    "SimulationLimits",
+    "SteerStep",
+    "simulate_test_point",
+    "straight_run_initial_state",
+]

@@ -18,7 +18,8 @@ Channels (:data:`CHANNELS`, all required; arrays of shape ``(k,)`` aligned with 
 ========  ======  ===============================================================
 name      unit    meaning
 ========  ======  ===============================================================
-V         m/s     ground speed of the CG, ``sqrt(u² + v²)`` (the paper's "steering velocity")
+V         m/s     speed of the CG, ``sqrt(u² + v²)`` (the paper's "steering velocity"; it is
+                  the ground speed up to O(θ²): the horizontal speed of a straight run is u/cos θ)
 u         m/s     CG velocity along body x
 v         m/s     CG velocity along body y
 r         rad/s   body yaw rate
