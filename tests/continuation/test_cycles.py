@@ -17,8 +17,15 @@ import pytest
 from benchmark_problems import LORENZ_R_HOPF, LORENZ_X_HOPF, brusselator, hopf_normal_form, lorenz
 from scipy.integrate import solve_ivp
 
-from continuation import ContinuationError, Problem, Settings, SpecialPoint, Status
-from continuation._cycles import CycleBranch, continue_cycles
+from continuation import (
+    ContinuationError,
+    CycleBranch,
+    Problem,
+    Settings,
+    SpecialPoint,
+    Status,
+    continue_cycles,
+)
 
 LORENZ_R_HOMOCLINIC = 13.9265574  # design/benchmarks.md (C)
 TRIVIAL_TOL = 1e-6  # benchmarks.md: trivial multiplier within 1e-6 of 1
@@ -537,3 +544,114 @@ def test_not_a_hopf_point() -> None:
     lp = SpecialPoint("LP", 0, np.zeros(2), np.array([0.0, 1.0, -1.0]), True)
     with pytest.raises(ContinuationError, match="kind 'HB'"):
         continue_cycles(prob, lp, "mu", (-1.0, 1.0))
+
+
+# -- Rössler: period doubling against an independent shooting computation -------------------
+ROSSLER_B, ROSSLER_C = 0.2, 5.7
+
+
+def rossler() -> tuple[Problem, SpecialPoint]:
+    """Rössler x' = -y - z, y' = x + a y, z' = b + z (x - c), p = (a,), b = 0.2, c = 5.7.
+
+    The equilibrium near the origin, (-a y, y, -y) with y = (-c + sqrt(c^2 - 4ab)) / (2a),
+    has its Hopf point at the a where its complex pair crosses (found by brentq).
+    """
+    from scipy.optimize import brentq
+
+    def f(x, p):
+        return np.array([-x[1] - x[2], x[0] + p[0] * x[1], ROSSLER_B + x[2] * (x[0] - ROSSLER_C)])
+
+    def jac(x, p):
+        return np.array([[0.0, -1.0, -1.0], [1.0, p[0], 0.0], [x[2], 0.0, x[0] - ROSSLER_C]])
+
+    def equilibrium(a):
+        y = (-ROSSLER_C + math.sqrt(ROSSLER_C**2 - 4 * a * ROSSLER_B)) / (2 * a)
+        return np.array([-a * y, y, -y])
+
+    def growth(a):
+        return np.max(np.linalg.eigvals(jac(equilibrium(a), [a])).real)
+
+    a_h = brentq(growth, 1e-3, 0.1, xtol=1e-15)
+    prob = Problem(f, equilibrium(a_h), [a_h], jac=jac, names=("a",))
+    return prob, hopf_point(prob, equilibrium(a_h), [a_h])
+
+
+def shooting_orbit(prob: Problem, a: float, x0: np.ndarray, T: float):
+    """Periodic orbit by Newton shooting on the section y = x0[1] (solve_ivp, rtol 1e-11).
+
+    Unknowns (x, z, T); the Jacobian comes from the variational equations, whose final value
+    is the monodromy matrix. Returns (x0, T, multipliers).
+    """
+    p = np.array([a])
+    y0 = x0[1]
+    w = np.array([x0[0], x0[2], T])
+    for _ in range(20):
+        x = np.array([w[0], y0, w[1]])
+
+        def var(t, y):
+            M = y[3:].reshape(3, 3)
+            return np.concatenate([prob.rhs(y[:3], p), (prob.jac_x_dense(y[:3], p) @ M).ravel()])
+
+        sol = solve_ivp(
+            var,
+            (0, w[2]),
+            np.concatenate([x, np.eye(3).ravel()]),
+            rtol=1e-11,
+            atol=1e-12,
+            method="DOP853",
+        )
+        xe, M = sol.y[:3, -1], sol.y[3:, -1].reshape(3, 3)
+        J = np.column_stack([M[:, 0] - [1, 0, 0], M[:, 2] - [0, 0, 1], prob.rhs(xe, p)])
+        dw = np.linalg.solve(J, x - xe)
+        w = w + dw
+        if np.max(np.abs(dw)) < 1e-11:
+            break
+    return np.array([w[0], y0, w[1]]), w[2], np.linalg.eigvals(M)
+
+
+def test_rossler_period_doubling_against_shooting() -> None:
+    prob, hb = rossler()
+    br = continue_cycles(prob, hb, "a", (0.0, 0.2), settings=Settings(ds=0.02, ds_max=0.2))
+    assert br.status is Status.REACHED_BOUND, br.message
+    assert [sp.kind for sp in br.special_points] == ["PD"]
+    pd = br.special_points[0]
+    assert pd.converged and pd.unstable_change == (0, 1)
+    # independent reference: secant on (multiplier nearest -1) + 1 of shooting orbits
+    state = {"x": np.array(pd.x), "T": pd.data["period"]}
+
+    def g(a):
+        state["x"], state["T"], mu = shooting_orbit(prob, a, state["x"], state["T"])
+        return float(mu[np.argmin(np.abs(mu + 1.0))].real + 1.0)
+
+    a0, a1 = pd.p[0] - 2e-3, pd.p[0] + 2e-3
+    g0, g1 = g(a0), g(a1)
+    for _ in range(12):
+        a0, g0, a1 = a1, g1, a1 - g1 * (a1 - a0) / (g1 - g0)
+        g1 = g(a1)
+        if abs(a1 - a0) < 1e-12:
+            break
+    assert abs(pd.p[0] - a1) < 1e-8  # measured 6e-11
+    assert abs(pd.data["period"] - state["T"]) < 1e-8
+    assert_cycle_branch_consistent(br, prob)
+
+
+# -- from a Hopf point of continue_equilibria, and the direction argument ------------------------
+def test_from_equilibrium_branch_hopf_point() -> None:
+    from continuation import continue_equilibria
+
+    prob = brusselator(1.0, 1.0)
+    eq = continue_equilibria(prob, "B", (0.5, 3.0))
+    hb = next(sp for sp in eq.special_points if sp.kind == "HB")
+    runs = [
+        continue_cycles(
+            prob, hb, "B", (0.5, 2.5), direction=d, settings=Settings(ds=0.01, ds_max=0.1)
+        )
+        for d in (1, -1)
+    ]
+    for br in runs:
+        assert br.status is Status.REACHED_BOUND and br.p[-1, 1] == 2.5
+        assert abs(br.period[0] - 2 * math.pi) < 1e-3
+        assert_cycle_branch_consistent(br, prob)
+    # both directions follow the same family (they differ by half a period in phase)
+    assert abs(runs[0].period[-1] - runs[1].period[-1]) < 1e-9
+    assert np.allclose(runs[0].peak_to_peak[-1], runs[1].peak_to_peak[-1], atol=1e-9)
