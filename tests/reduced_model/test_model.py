@@ -305,3 +305,20 @@ def test_simulate_delegates_and_the_trim_stays_put() -> None:
     assert np.abs(ts.channels["P_n"] - TRIM.loads[0]).max() <= 1e-5 * TRIM.loads[0]
     # horizontal ground speed: (u, 0, u tan(theta0)) rotated by C_gb gives u / cos(theta0)
     np.testing.assert_allclose(ts.channels["X"][-1], 2.0 * 77.0 / math.cos(TRIM.theta0), rtol=1e-8)
+
+
+def test_jacobian_with_strut_friction_against_central_differences() -> None:
+    # mu_c > 0: the stroke rates come from a Newton solve; its complex-step derivative is the
+    # implicit-function derivative. Declared bound: |sdot| >= 20 eps_s, off the steep tanh.
+    model = GroundModel(PARAMS.replace(mu_c=0.1), thrust=TRIM.thrust)
+    checked = 0
+    for x in random_states(20, seed=21):
+        out = model.outputs(x, [f"sdot_{g}" for g in ("n", "ml", "mr")], 0.2)
+        if min(abs(float(v)) for v in out.values()) < 20 * PARAMS.eps_s:
+            continue
+        J = model.jacobian(x, 0.2)
+        Jfd = central_jacobian(lambda z: model.rhs(z, 0.2), x)
+        scale = np.abs(J).max(axis=1, keepdims=True)
+        assert np.all(np.abs(J - Jfd) <= 1e-6 * scale)
+        checked += 1
+    assert checked >= 5
