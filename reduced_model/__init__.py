@@ -12,6 +12,7 @@ from .parameters import (
     default_parameter_path,
     default_parameters,
     load_parameters,
+    spec_parameters,
 )
 
 __all__ = [
@@ -20,6 +21,7 @@ __all__ = [
     "default_parameter_path",
     "default_parameters",
     "load_parameters",
+    "spec_parameters",
 ]
 
 # -- time series, test points and run classification (reduced_model/timeseries.py) ------------

@@ -18,6 +18,7 @@ from typing import Any
 INF = math.inf
 
 DEFAULT_PARAMETER_FILE = "default_uav.toml"
+SPEC_PARAMETER_FILE = "spec_uav.toml"
 
 
 class ParameterError(ValueError):
@@ -455,6 +456,15 @@ def default_parameters() -> AircraftParameters:
     """The shipped default parameter set (``reduced_model/default_uav.toml``)."""
     text = resources.files("reduced_model").joinpath(DEFAULT_PARAMETER_FILE).read_text("utf-8")
     return _parse(text, DEFAULT_PARAMETER_FILE)
+
+
+def spec_parameters() -> AircraftParameters:
+    """The spec's uncalibrated defaults (``reduced_model/spec_uav.toml``, model_spec §6).
+
+    The regression anchor for the independent prototype of model_spec §8; never calibrated.
+    """
+    text = resources.files("reduced_model").joinpath(SPEC_PARAMETER_FILE).read_text("utf-8")
+    return _parse(text, SPEC_PARAMETER_FILE)
 
 
 def default_parameter_path() -> Path:
