@@ -65,7 +65,7 @@ _GEARS = ("n", "ml", "mr")
 OUTPUT_NAMES: tuple[str, ...] = (
     *(f"{q}_{g}" for q in ("P", "slip", "slip_eff", "fx", "fy", "vx", "vy", "sdot", "delta")
       for g in _GEARS),
-    "V", "beta", "yaw_rate", "turn_radius", "alpha", "beta_aero", "P_r", "lift", "drag",
+    "V", "beta", "yaw_rate", "psi_dot", "turn_radius", "alpha", "beta_aero", "P_r", "lift", "drag",
     "thrust",
 )  # fmt: skip
 """Derived quantities available from :meth:`GroundModel.outputs` (plus every state name).
@@ -75,9 +75,9 @@ axes [rad], in (-π, π]; ``slip_eff_*`` the reflected slip fed to the lateral l
 ``fx_*``, ``fy_*`` rolling and lateral tyre forces on the wheel along its own axes [N];
 ``vx_*``, ``vy_*`` contact-point velocity in wheel axes [m/s]; ``sdot_*`` stroke rates [m/s];
 ``delta_*`` tyre deflections [m]; ``V = sqrt(u² + v²)`` [m/s]; ``beta = atan2(v, u)`` [rad];
-``yaw_rate`` ψ̇ [rad/s]; ``turn_radius = V/|ψ̇|`` [m] (inf when ψ̇ = 0); ``alpha``,
-``beta_aero`` aerodynamic angles [rad]; ``P_r`` fin side force [N]; ``lift``, ``drag`` [N];
-``thrust`` [N].
+``yaw_rate`` (alias ``psi_dot``) the heading rate ψ̇ [rad/s]; ``turn_radius = V/|ψ̇|`` [m]
+(inf when ψ̇ = 0); ``alpha``, ``beta_aero`` aerodynamic angles [rad]; ``P_r`` fin side force
+[N]; ``lift``, ``drag`` [N]; ``thrust`` [N].
 """
 
 # Fields that cannot change the symmetric straight-run trim (lateral-only terms): when they are
@@ -268,6 +268,8 @@ class GroundModel:
         self.params = default_parameters() if params is None else params
         if not isinstance(self.params, AircraftParameters):
             raise TypeError(f"params must be AircraftParameters, not {type(self.params).__name__}")
+        if thrust is not None and not math.isfinite(float(thrust)):
+            raise ParameterError("thrust", thrust, "must be a finite force [N]")
         self._thrust = None if thrust is None else float(thrust)
         self._pv0 = _k.pack(self.params, 0.0 if thrust is None else float(thrust))
         self._trim_cache: OrderedDict[tuple, TrimResult] = OrderedDict()
@@ -363,6 +365,7 @@ class GroundModel:
         res["beta"] = np.arctan2(v, u)
         psid = aux["psi_dot"]
         res["yaw_rate"] = psid
+        res["psi_dot"] = psid
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             res["turn_radius"] = np.where(psid != 0.0, res["V"] / np.abs(psid), np.inf)
         for g in _GEARS:
@@ -419,8 +422,16 @@ class GroundModel:
         drag = 0.5 * p.rho * V0 * V0 * p.S * (p.C_D0 + p.K_ge * p.C_L0**2)
         return np.array([V0 * math.tan(th), 0.0, th, Zg, sn, sm, drag + p.mu * Weff])
 
-    def trim_straight(self, V0: float | None = None, params: AircraftParameters | None = None):
+    def trim_straight(
+        self,
+        V0: float | None = None,
+        params: AircraftParameters | None = None,
+        *,
+        V: float | None = None,
+    ) -> TrimResult:
         """Straight-run trim at speed ``V0`` (default ``params.V0``) (model_spec §5.2).
+
+        ``V`` is accepted as an alias of ``V0`` (the spelling of architecture.md).
 
         Solves the 12 reduced equations with θ_l = 0 and sqrt(u² + v²) = V0 for the states and
         the thrust, on the symmetric subspace (v = p = r = φ = 0, s_ml = s_mr, where the other
@@ -432,6 +443,10 @@ class GroundModel:
         TrimError
             If Newton does not converge or a tyre leaves the ground (no trim exists).
         """
+        if V is not None:
+            if V0 is not None:
+                raise ValueError("give the trim speed as V0 or as V, not both")
+            V0 = V
         p = self.params if params is None else params
         V = float(p.V0 if V0 is None else V0)
         if not (math.isfinite(V) and V >= 0.0):
