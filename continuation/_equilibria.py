@@ -835,8 +835,12 @@ def _build_branch(
         )
 
     def position(sp_: SpecialPoint) -> float:
+        # Fraction of the bracket's chord (a ratio, so independent of the arclength weights).
         y = ev.y_of(sp_.x, sp_.p)
-        return sp_.bracket[0] + float(np.linalg.norm(y - run.ys[sp_.index]))
+        ya, yb = run.ys[sp_.index], run.ys[sp_.index + 1]
+        chord = float(np.linalg.norm(yb - ya))
+        frac = min(float(np.linalg.norm(y - ya)) / chord, 1.0) if chord > 0 else 0.0
+        return sp_.bracket[0] + frac * (sp_.bracket[1] - sp_.bracket[0])
 
     found.sort(key=position)
     points = [ep(0), *found] + ([ep(k - 1)] if k > 1 else [])

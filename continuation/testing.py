@@ -42,7 +42,8 @@ def assert_branch_consistent(
       by 1 at LP and BP and by 2 at HB (a BP where the parameter turns, the bifurcating branch
       of a pitchfork, may change it by 0 instead); converged LP/BP/HB satisfy ``f = 0`` and
       have their critical eigenvalue (0, or ``±i omega`` at HB) within ``1e-6 max(1, max|λ|)``;
-    * the first and last special points are EP at the ends; labels are unique.
+    * the first and last special points are EP at the ends; special points are in arclength
+      order (non-decreasing ``index``); labels are unique.
 
     Parameters
     ----------
@@ -106,6 +107,8 @@ def assert_branch_consistent(
         if k > 1:
             assert sps[-1].kind == "EP" and sps[-1].index == k - 1, "last must be EP at the end"
     param = getattr(branch, "param", None)
+    indices = [sp.index for sp in sps]
+    assert indices == sorted(indices), f"special points not in arclength order: {labels}"
     for sp in sps:
         if sp.kind == "EP":
             continue

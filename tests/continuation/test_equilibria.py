@@ -320,6 +320,14 @@ def test_weights_balance_state_and_parameter() -> None:
     assert len(weighted) > 3 * len(plain)
     (hb_w,), (hb_p,) = weighted.points("HB"), plain.points("HB")
     assert abs(hb_w.p[1] - 2.0) < 1e-8 and abs(hb_p.p[1] - 2.0) < 1e-8
+    # Small state weights (as for a state in m/s against an angle parameter): several
+    # special points, still labelled and ordered along the branch.
+    folds = continue_equilibria(
+        cusp(x0=-1.25, beta1=-1.0), 0, (-1.0, 1.0), Settings(ds_max=0.01), weights=[1e-2, 1.0]
+    )
+    assert_branch_consistent(folds)
+    assert [sp.label for sp in folds.special_points] == ["EP1", "LP1", "LP2", "EP2"]
+    assert folds.points("LP")[0].p[0] > 0 > folds.points("LP")[1].p[0]
     with pytest.raises(ContinuationError, match=r"weights must be 3 positive finite numbers"):
         continue_equilibria(prob, "B", (0.5, 3.0), s, weights=[1.0, 1.0])
 
@@ -364,3 +372,21 @@ def test_pitchfork_branch_switching_and_counts() -> None:
     # cost regression bounds (work per computed point)
     for br in (trivial, pitch):
         assert br.njev <= 8 * len(br) + 200 and br.newton_iterations <= 3 * len(br)
+
+
+def test_special_point_order_with_small_state_weights() -> None:
+    # Regression: with small state weights a bracket's unweighted chord is much longer than
+    # its weighted arclength; two events in consecutive brackets must keep their order.
+    prob = cusp(x0=-1.25, beta1=-1.0)
+    kw = dict(settings=Settings(ds_max=0.01), weights=[1e-2, 1.0])
+    base = continue_equilibria(prob, 0, (-1.0, 1.0), **kw)
+    xs = base.x[:, 0]  # increases monotonically along the S-shaped branch
+    j = base.points("LP")[0].index + 1  # near the fold: the parameter hardly moves
+    c1 = xs[j] + 0.75 * (xs[j + 1] - xs[j])
+    c2 = xs[j + 1] + 0.25 * (xs[j + 2] - xs[j + 1])
+    events = (Event(lambda x, p: x[0] - c1, "FIRST"), Event(lambda x, p: x[0] - c2, "SECOND"))
+    br = continue_equilibria(prob, 0, (-1.0, 1.0), events=events, **kw)
+    assert_branch_consistent(br)
+    labels = [sp.label for sp in br.special_points]
+    assert labels.index("FIRST1") + 1 == labels.index("SECOND1")
+    np.testing.assert_allclose([br.points("FIRST")[0].x[0], br.points("SECOND")[0].x[0]], [c1, c2])
