@@ -18,7 +18,7 @@ A pseudo-arclength (or a fixing) row is appended by the caller.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -153,19 +153,9 @@ class Collocation:
         """Weights of the arclength inner product on ``u``: L2 on the orbit, 1 on T and lam."""
         return np.concatenate([np.repeat(self.node_weights, self.n), [1.0, 1.0]])
 
-    @cached_property
+    @property
     def _sparsity(self) -> tuple[np.ndarray, np.ndarray]:
-        """Row and column indices of the collocation blocks, in the order of ``_blocks``."""
-        nt, nc, n = self.ntst, self.ncol, self.n
-        j = np.arange(nt)[:, None, None, None, None]
-        k = np.arange(nc)[None, :, None, None, None]
-        i = np.arange(n)[None, None, :, None, None]
-        l = np.arange(nc + 1)[None, None, None, :, None]
-        i2 = np.arange(n)[None, None, None, None, :]
-        shape = (nt, nc, n, nc + 1, n)
-        rows = np.broadcast_to((j * nc + k) * n + i, shape).ravel()
-        cols = np.broadcast_to((j * nc + l) * n + i2, shape).ravel()
-        return rows, cols
+        return _block_sparsity(self.ntst, self.ncol, self.n)
 
     # -- unknown vector ------------------------------------------------------------------------
     def split(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -268,48 +258,43 @@ class Collocation:
         np.add.at(g, self.node_index, contrib)
         return g.ravel()
 
-    def jacobian(
-        self, u: np.ndarray, dXref: np.ndarray, counter: dict
-    ) -> tuple[sp.csr_matrix, np.ndarray]:
-        """Sparse Jacobian ``(size - 1, size)`` of :meth:`residual`, and the blocks ``∂f/∂x``.
+    @property
+    def _pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _bordered_pattern(self.ntst, self.ncol, self.n)
 
-        The blocks (``(ntst, ncol, n, n)``, at the Gauss points) are returned for the Floquet
-        multipliers, which are computed from the same matrices.
+    def bordered_jacobian(
+        self, u: np.ndarray, dXref: np.ndarray, border: np.ndarray, counter: dict
+    ) -> tuple[sp.csc_matrix, np.ndarray]:
+        """Square CSC matrix: the Jacobian of :meth:`residual` with ``border`` as last row.
+
+        Also returns the blocks ``∂f/∂x`` at the Gauss points (``(ntst, ncol, n, n)``), from
+        which the Floquet multipliers are computed.
         """
         X, T, lam = self.split(u)
-        nt, nc, n = self.ntst, self.ncol, self.n
+        n = self.n
         Xc, _ = self.at_gauss(X)
         Jx = self.eval_jac(Xc, lam, counter)
         F = self.eval_f(Xc, lam, counter)
         Fp = self.eval_fp(Xc, lam, counter)
         eye = np.eye(n)
-        # data[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
-        data = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[
+        # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
+        blocks = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[
             None, None, :, None, :
         ] - T * self.Lg[None, :, None, :, None] * Jx[:, :, :, None, :]
-        rows, cols = self._sparsity
-        ncoll = nt * nc * n
-        r_coll = np.arange(ncoll)
-        # period and parameter columns of the collocation rows
-        rows_all = [rows, r_coll, r_coll]
-        cols_all = [cols, np.full(ncoll, self.n_x), np.full(ncoll, self.n_x + 1)]
-        data_all = [data.ravel(), -F.ravel(), -T * Fp.ravel()]
-        # periodicity
-        ri = ncoll + np.arange(n)
-        rows_all += [ri, ri]
-        cols_all += [np.arange(n), (self.n_nodes - 1) * n + np.arange(n)]
-        data_all += [np.ones(n), -np.ones(n)]
-        # phase
-        prow = self.phase_row(dXref)
-        nz = np.flatnonzero(prow)
-        rows_all.append(np.full(nz.size, ncoll + n))
-        cols_all.append(nz)
-        data_all.append(prow[nz])
-        A = sp.csr_matrix(
-            (np.concatenate(data_all), (np.concatenate(rows_all), np.concatenate(cols_all))),
-            shape=(self.size - 1, self.size),
+        data = np.concatenate(
+            [
+                blocks.ravel(),
+                -F.ravel(),
+                -T * Fp.ravel(),
+                np.ones(n),
+                -np.ones(n),
+                self.phase_row(dXref),
+                np.asarray(border, dtype=float),
+            ]
         )
-        return A, Jx
+        order, indices, indptr = self._pattern
+        M = sp.csc_matrix((data[order], indices, indptr), shape=(self.size, self.size))
+        return M, Jx
 
     # -- interpolation -------------------------------------------------------------------------
     def evaluate(self, X: np.ndarray, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
@@ -364,3 +349,55 @@ class Collocation:
         if np.any(np.diff(new) <= 0.0):
             return self.mesh.copy()
         return new
+
+
+@lru_cache(maxsize=8)
+def _block_sparsity(nt: int, nc: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the collocation blocks ``(nt, nc, n, nc + 1, n)``.
+
+    They depend only on the sizes (not on the mesh), so they are shared between meshes.
+    """
+    j = np.arange(nt)[:, None, None, None, None]
+    k = np.arange(nc)[None, :, None, None, None]
+    i = np.arange(n)[None, None, :, None, None]
+    l = np.arange(nc + 1)[None, None, None, :, None]
+    i2 = np.arange(n)[None, None, None, None, :]
+    shape = (nt, nc, n, nc + 1, n)
+    rows = np.broadcast_to((j * nc + k) * n + i, shape).ravel()
+    cols = np.broadcast_to((j * nc + l) * n + i2, shape).ravel()
+    return rows, cols
+
+
+@lru_cache(maxsize=8)
+def _bordered_pattern(nt: int, nc: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fixed CSC pattern of the bordered matrix: ``(order, indices, indptr)``.
+
+    Entries are generated in a natural order (collocation blocks, their period and parameter
+    columns, periodicity, the phase row over the orbit unknowns, the border row over all
+    unknowns); ``order`` permutes them into CSC order. No position repeats, so each new
+    matrix is only a permutation of its values (no COO sorting, no stacking).
+    """
+    rows_b, cols_b = _block_sparsity(nt, nc, n)
+    n_nodes = nt * nc + 1
+    n_x = n_nodes * n
+    size = n_x + 2
+    ncoll = nt * nc * n
+    r_coll = np.arange(ncoll)
+    ri = ncoll + np.arange(n)
+    rows = np.concatenate(
+        [rows_b, r_coll, r_coll, ri, ri, np.full(n_x, ncoll + n), np.full(size, size - 1)]
+    )
+    cols = np.concatenate(
+        [
+            cols_b,
+            np.full(ncoll, n_x),
+            np.full(ncoll, n_x + 1),
+            np.arange(n),
+            (n_nodes - 1) * n + np.arange(n),
+            np.arange(n_x),
+            np.arange(size),
+        ]
+    )
+    order = np.lexsort((rows, cols))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
+    return order, rows[order].astype(np.int32), indptr.astype(np.int32)

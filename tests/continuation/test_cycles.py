@@ -655,3 +655,29 @@ def test_from_equilibrium_branch_hopf_point() -> None:
     # both directions follow the same family (they differ by half a period in phase)
     assert abs(runs[0].period[-1] - runs[1].period[-1]) < 1e-9
     assert np.allclose(runs[0].peak_to_peak[-1], runs[1].peak_to_peak[-1], atol=1e-9)
+
+
+# -- the collocation system's Jacobian against central differences ------------------------------
+@pytest.mark.parametrize("ncol", [1, 3, 4, 7])
+def test_collocation_jacobian_against_central_differences(ncol: int) -> None:
+    from continuation._colloc import Collocation
+
+    prob = lorenz()
+    rng = np.random.default_rng(ncol)
+    mesh = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0.05, 0.95, 5)]))
+    col = Collocation(prob, 0, np.array(prob.p0), mesh, ncol)
+    u = rng.normal(size=col.size)
+    u[-2], u[-1] = 1.3, 20.0
+    dXref = col.at_gauss(rng.normal(size=(col.n_nodes, 3)))[1]
+    border = rng.normal(size=col.size)
+    counter = {"nfev": 0, "njev": 0}
+    M, _ = col.bordered_jacobian(u, dXref, border, counter)
+    M = M.toarray()
+    assert np.allclose(M[-1], border)
+    for _ in range(3):
+        d = rng.normal(size=col.size)
+        h = 1e-6
+        fd = (col.residual(u + h * d, dXref, counter) - col.residual(u - h * d, dXref, counter)) / (
+            2 * h
+        )
+        assert np.allclose(M[:-1] @ d, fd, rtol=1e-6, atol=1e-6 * np.max(np.abs(fd)))
