@@ -71,6 +71,8 @@ class Branch:
         The parameter interval requested.
     start_index : int
         Index of the point the continuation started from.
+    weights : ndarray, shape (n + 1,), optional
+        Arclength weights of the run (``None``: all ones); reused by :func:`switch_branch`.
     """
 
     x: np.ndarray
@@ -93,8 +95,11 @@ class Branch:
     settings: Settings = field(repr=False)
     bounds: tuple[float, float] = (-np.inf, np.inf)
     start_index: int = 0
+    weights: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.weights is not None:
+            object.__setattr__(self, "weights", _frozen(self.weights, float))
         object.__setattr__(self, "x", _frozen(self.x, float))
         object.__setattr__(self, "p", _frozen(self.p, float))
         object.__setattr__(self, "arclength", _frozen(self.arclength, float))
@@ -155,4 +160,5 @@ class Branch:
             "wall_time": self.wall_time,
             "bounds": [float(b) for b in self.bounds],
             "start_index": self.start_index,
+            "weights": None if self.weights is None else self.weights.tolist(),
         }

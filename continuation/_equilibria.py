@@ -814,6 +814,7 @@ def _build_branch(
     events: Sequence[Event],
     bounds: tuple[float, float],
     wall_start: float,
+    weights: np.ndarray | None = None,
 ) -> Branch:
     n = ev.n
     analysis = _Analysis(ev, run, settings, events)
@@ -873,6 +874,7 @@ def _build_branch(
         settings=settings,
         bounds=bounds,
         start_index=run.start_index,
+        weights=weights,
     )
 
 
@@ -1021,7 +1023,7 @@ def continue_equilibria(
             ys=y0[None, :], tangents=e_last[None, :], s=[0.0], status=run.status,
             message=run.message,
         )  # fmt: skip
-    return _build_branch(ev, run, settings, events, (lo, hi), t0)
+    return _build_branch(ev, run, settings, events, (lo, hi), t0, w)
 
 
 def branch_switch_direction(branch: Branch, bp: SpecialPoint) -> np.ndarray:
@@ -1108,11 +1110,12 @@ def switch_branch(
         raise ContinuationError(f"{bp.label} lies outside the bounds [{lo}, {hi}]")
     # Half a step off the branch point, so that no computed point lands on it (the first
     # step backwards is one full ds and passes it).
-    y0 = y_bp + 0.5 * abs(settings.ds) * v
+    wv = 1.0 if branch.weights is None else float(np.sqrt(np.sum(branch.weights * v * v)))
+    y0 = y_bp + 0.5 * abs(settings.ds) / wv * v  # half a step in the run's (weighted) norm
     stop = _make_stop(ev, lo, hi, None)
-    run = _run(ev, y0, settings, [1, -1], stop, v, progress)
+    run = _run(ev, y0, settings, [1, -1], stop, v, progress, branch.weights)
     if len(run) == 0:
         raise ContinuationError(
             f"the corrector failed at the first point of the new branch: {run.message}"
         )
-    return _build_branch(ev, run, settings, events, (lo, hi), t0)
+    return _build_branch(ev, run, settings, events, (lo, hi), t0, branch.weights)

@@ -351,6 +351,14 @@ def test_transcritical_branch_switching() -> None:
     assert abs(bp2.p[0]) < 1e-10 and sorted(bp2.unstable_change) == [0, 1]
     np.testing.assert_array_equal(other.stable, other.param_values > 0)
     assert other.status is Status.REACHED_BOUND
+    # the same with arclength weights: they are kept and reused by switch_branch
+    w = np.array([0.5, 2.0])
+    weighted = switch_branch(continue_equilibria(prob, 0, (-1.0, 1.0), s, weights=w), "BP1")
+    assert_branch_consistent(weighted)
+    np.testing.assert_array_equal(weighted.weights, w)
+    np.testing.assert_allclose(weighted.x[:, 0], weighted.param_values, atol=1e-10)
+    chords = np.diff(np.column_stack([weighted.x, weighted.param_values]), axis=0)
+    np.testing.assert_allclose(np.diff(weighted.arclength), np.sqrt(chords**2 @ w), rtol=1e-12)
 
 
 def test_pitchfork_branch_switching_and_counts() -> None:
