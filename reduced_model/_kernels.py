@@ -382,7 +382,8 @@ def _series_residual(sdot, s, P_lin0, c_series, F_h, A_a, P0, V_gas, n_poly, P_a
 @njit(cache=True)
 def _series_rate(s, P_lin0, c_series, F_h, A_a, P0, V_gas, n_poly, P_atm, c_o, c_lin, mu_c,
                  l_a0, l_b0, s_max, K_st, eps_s, eps_z):  # fmt: skip
-    # closed form without friction, then bracketed Newton (the residual increases strictly)
+    # float-only helper of laws.series_stroke_rate (uses abs/min/max: never complex-stepped).
+    # Closed form without friction, then bracketed Newton (the residual increases strictly).
     R0 = (
         P_lin0
         - air_spring_force(s, A_a, P0, V_gas, n_poly, P_atm)

@@ -7,7 +7,7 @@ multibody model call these same functions. Each law
   (:func:`gear_constants` for a gear, :func:`airframe_constants` for aerodynamics, fin, tail,
   chute and thrust), so no parameter value is repeated in code;
 * accepts numpy arrays (broadcast, returns an array) **and** is cheap on Python floats: a
-  float call goes straight to a compiled numba kernel (about 0.3–0.6 µs per call, see
+  float call goes straight to a compiled numba kernel (about 0.5–1.1 µs per call, see
   ``benchmarks/bench_model.py``), an array call through a numba ufunc.
 
 Sign conventions (model_spec §1): strokes ``s`` positive in compression [m], ``sdot`` its rate
