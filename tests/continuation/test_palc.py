@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
 
 from continuation import ContinuationError, Settings, Status
 from continuation._palc import CurveRun, continue_curve, join_runs, null_vector
@@ -150,3 +153,22 @@ def test_null_vector_and_bad_input() -> None:
         )
     with pytest.raises(ContinuationError, match="y0"):
         continue_curve(circle_res, circle_jac, np.array([1.0]), Settings())
+
+
+@settings(max_examples=15, deadline=None)
+@given(a=st.floats(0.5, 3.0), b=st.floats(0.5, 3.0), direction=st.sampled_from([1, -1]))
+def test_ellipses_close_with_their_perimeter(a: float, b: float, direction: int) -> None:
+    def res(y):
+        return np.array([(y[0] / a) ** 2 + (y[1] / b) ** 2 - 1.0])
+
+    def jac(y):
+        return np.array([[2.0 * y[0] / a**2, 2.0 * y[1] / b**2]])
+
+    run = continue_curve(
+        res, jac, np.array([a, 0.0]), Settings(ds=0.02, ds_max=0.05), direction=direction
+    )
+    assert run.status is Status.CLOSED_LOOP
+    check_run(run, res)
+    perimeter = quad(lambda t: np.hypot(a * np.sin(t), b * np.cos(t)), 0.0, 2.0 * np.pi)[0]
+    # an inscribed polygon with chords <= 0.05 on curvature <= 12: within 1e-3 below
+    assert perimeter * (1.0 - 1e-3) < run.s[-1] <= perimeter

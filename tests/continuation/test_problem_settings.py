@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from benchmark_problems import brusselator, lorenz
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from continuation import (
     ContinuationError,
@@ -172,3 +174,25 @@ def test_status_and_restart_from_a_branch() -> None:
     assert back.param_values[-1] == 1.0 and len(back.points("HB")) == 1
     with pytest.raises(IndexError, match="outside a branch"):
         br.problem_at(len(br))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    x=st.lists(st.floats(0.1, 5.0), min_size=2, max_size=2),
+    A=st.floats(0.2, 3.0),
+    B=st.floats(0.2, 5.0),
+    seed=st.integers(0, 2**16),
+)
+def test_fd_jacobian_on_random_directions(x, A, B, seed) -> None:
+    # pacopy-style: J v against a central difference of f along random unit directions v.
+    prob = brusselator(1.0, 1.0, jac=False)
+    exact = brusselator(1.0, 1.0, jac=True)
+    x = np.array(x)
+    p = np.array([A, B])
+    v = np.random.default_rng(seed).standard_normal(2)
+    v /= np.linalg.norm(v)
+    h = 1e-6
+    fd_dir = (prob.rhs(x + h * v, p) - prob.rhs(x - h * v, p)) / (2 * h)
+    scale = 1.0 + np.abs(exact.jac_x(x, p)).max()
+    np.testing.assert_allclose(exact.jac_x(x, p) @ v, fd_dir, atol=1e-7 * scale)
+    np.testing.assert_allclose(prob.jac_x(x, p) @ v, fd_dir, atol=1e-7 * scale)
