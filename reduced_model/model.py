@@ -23,6 +23,13 @@ constant, fixed by the straight-run trim at ``params.V0`` (§5.2) unless given e
 
 Derivatives are exact to round-off: the compiled kernel is type generic and differentiated by
 complex steps (``f(x + i h e_j)``, h = 1e-20).
+
+Known limitation (a property of the spec's law, kept on purpose): the orifice term
+``c_o ṡ|ṡ|`` is C¹ but not C² at ṡ = 0, i.e. at every equilibrium. The Jacobian is exact and
+continuous; central differences converge there only at O(h); second and third derivatives
+(normal-form coefficients such as l1) have a strut contribution that is not defined in the
+classical sense. At the default Hopf point the critical eigenvector's stroke-rate content is
+below 4e-3 of its u component, and l1 is insensitive to the smoothing widths.
 """
 
 from __future__ import annotations
