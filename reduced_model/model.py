@@ -162,7 +162,9 @@ class TrimResult:
         Euclidean norm of the 12 right-hand-side components at the solution (SI units).
     converged : bool
     iterations : int
-        Newton iterations.
+        Newton iterations (the work counter).
+    status : str
+        Always ``"converged"``: a failed trim raises :class:`TrimError` instead.
     """
 
     V0: float
@@ -174,6 +176,7 @@ class TrimResult:
     residual_norm: float
     converged: bool
     iterations: int
+    status: str = "converged"
 
     def __post_init__(self) -> None:
         for name in ("x", "loads", "strokes"):
@@ -191,6 +194,7 @@ class TrimResult:
             "residual_norm": self.residual_norm,
             "converged": self.converged,
             "iterations": self.iterations,
+            "status": self.status,
         }
 
 
