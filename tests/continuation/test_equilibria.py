@@ -398,3 +398,19 @@ def test_special_point_order_with_small_state_weights() -> None:
     labels = [sp.label for sp in br.special_points]
     assert labels.index("FIRST1") + 1 == labels.index("SECOND1")
     np.testing.assert_allclose([br.points("FIRST")[0].x[0], br.points("SECOND")[0].x[0]], [c1, c2])
+
+
+def test_refinement_cap_keeps_unconverged_points() -> None:
+    # One refinement iteration cannot reach 1e-14: the points are kept, marked, and near.
+    capped = Settings(ds_max=0.1, locate_max_iter=1, locate_tol=1e-14)
+    br = continue_equilibria(cusp(x0=-1.25, beta1=-1.0), 0, (-1.0, 1.0), capped)
+    assert_branch_consistent(br)
+    lps = br.points("LP")
+    assert len(lps) == 2 and not any(lp.converged for lp in lps)
+    for lp in lps:
+        assert abs(abs(lp.p[0]) - CUSP_FOLD_BETA1) < 1e-2  # still an estimate of the fold
+    bt = bogdanov_takens(1.0, x0=(1.15, 0.01), beta1=-0.1, beta2=-1.0)
+    bt_branch = continue_equilibria(bt, "beta1", (-1.0, 1.0), capped)
+    assert_branch_consistent(bt_branch)
+    (hb,) = bt_branch.points("HB")
+    assert not hb.converged and abs(hb.p[0]) < 1e-2 and abs(hb.data["omega"] - 1.0) < 1e-2
