@@ -163,11 +163,108 @@ def bench_bt_curves() -> list[Row]:
     return rows
 
 
+# -- periodic orbits (continuation._cycles) -----------------------------------------------------
+def bench_cycles() -> list[Row]:
+    """Cycle branches from Hopf points (40 x 4 Gauss collocation, mesh adaptation, Floquet).
+
+    Lorenz from the subcritical Hopf at r = 470/19 to period 20 (homoclinic explosion at
+    r = 13.9265574), the Brusselator (A = 1) from B = 2 to 3, and a stiff 12-state system (the
+    Brusselator driving ten relaxation states with rates 1..1000, about 1934 unknowns: the size
+    of the target application); each with analytic Jacobian vs finite differences.
+    """
+    from continuation import SpecialPoint, continue_cycles
+
+    def hopf(prob: Problem, x, p) -> SpecialPoint:
+        ev, V = np.linalg.eig(prob.jac_x_dense(np.asarray(x, float), np.asarray(p, float)))
+        up = np.flatnonzero(ev.imag > 0)
+        k = up[np.argmin(np.abs(ev.real[up]))]
+        q = V[:, k] / np.linalg.norm(V[:, k])
+        return SpecialPoint("HB", 0, x, p, True, data={"omega": ev[k].imag, "q": q})
+
+    def brusselator(jac: bool) -> Problem:
+        def f(x, p):
+            return np.array(
+                [p[0] - (p[1] + 1) * x[0] + x[0] ** 2 * x[1], p[1] * x[0] - x[0] ** 2 * x[1]]
+            )
+
+        def J(x, p):
+            return np.array(
+                [[-(p[1] + 1) + 2 * x[0] * x[1], x[0] ** 2], [p[1] - 2 * x[0] * x[1], -(x[0] ** 2)]]
+            )
+
+        return Problem(f, [1.0, 2.0], [1.0, 2.0], jac=J if jac else None)
+
+    rates = np.logspace(0.0, 3.0, 10)
+
+    def stiff12(jac: bool) -> Problem:
+        # u, v: Brusselator; z_i' = -k_i (z_i - u), weakly fed back into u. The equilibrium
+        # is (1, B, 1, ..., 1) for A = 1; its Hopf point is found below by bisection.
+        def f(x, p):
+            u, v, z = x[0], x[1], x[2:]
+            return np.concatenate(
+                [
+                    [
+                        p[0] - (p[1] + 1) * u + u * u * v + 0.005 * np.sum(z - u),
+                        p[1] * u - u * u * v,
+                    ],
+                    -rates * (z - u),
+                ]
+            )
+
+        def J(x, p):
+            u, v = x[0], x[1]
+            M = np.zeros((12, 12))
+            M[0, 0] = -(p[1] + 1) + 2 * u * v - 0.05
+            M[0, 1] = u * u
+            M[0, 2:] = 0.005
+            M[1, 0] = p[1] - 2 * u * v
+            M[1, 1] = -u * u
+            M[2:, 0] = rates
+            M[np.arange(2, 12), np.arange(2, 12)] = -rates
+            return M
+
+        return Problem(
+            f, np.concatenate([[1.0, 2.0], np.ones(10)]), [1.0, 2.0], jac=J if jac else None
+        )
+
+    rows = []
+    st = Settings(ds=0.01, ds_max=0.5)
+    for jac in (True, False):
+        variant = "analytic jac" if jac else "FD jac"
+        base = "" if jac else "analytic jac"
+        prob = _lorenz(jac)
+        c = np.sqrt(8.0 / 3.0 * (470.0 / 19.0 - 1.0))
+        hb = hopf(prob, [c, c, 470.0 / 19.0 - 1.0], [470.0 / 19.0, 8.0 / 3.0, 10.0])
+        t0 = time.perf_counter()
+        br = continue_cycles(prob, hb, 0, (5.0, 30.0), settings=st, period_bound=20.0)
+        rows.append(_row("lorenz cycles", variant, br, t0, base))
+        prob = brusselator(jac)
+        hb = hopf(prob, [1.0, 2.0], [1.0, 2.0])
+        t0 = time.perf_counter()
+        br = continue_cycles(prob, hb, 1, (1.0, 3.0), settings=Settings(ds=0.01, ds_max=0.1))
+        rows.append(_row("bruss cycles", variant, br, t0, base))
+        prob = stiff12(jac)
+        # the equilibrium is x = (1, B, 1, ..., 1) for every B; Hopf where Re(lambda) = 0
+        lo, hi = 1.5, 2.5
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            x_mid = np.concatenate([[1.0, mid], np.ones(10)])
+            growth = np.max(np.linalg.eigvals(prob.jac_x_dense(x_mid, np.array([1.0, mid]))).real)
+            lo, hi = (lo, mid) if growth > 0 else (mid, hi)
+        x_h = np.concatenate([[1.0, hi], np.ones(10)])
+        hb = hopf(prob, x_h, [1.0, hi])
+        t0 = time.perf_counter()
+        br = continue_cycles(prob, hb, 1, (1.0, hi + 1.0), settings=Settings(ds=0.01, ds_max=0.2))
+        rows.append(_row("stiff12 cycles", variant, br, t0, base))
+    return rows
+
+
 SECTIONS: dict[str, Callable[[], list[Row]]] = {
     "lorenz_equilibria": bench_lorenz_equilibria,
     "bratu50": bench_bratu50,
 }
 SECTIONS["bt_curves"] = bench_bt_curves
+SECTIONS["cycles"] = bench_cycles
 
 
 def _print(rows: list[Row]) -> None:
