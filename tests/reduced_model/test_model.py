@@ -322,3 +322,28 @@ def test_jacobian_with_strut_friction_against_central_differences() -> None:
         assert np.all(np.abs(J - Jfd) <= 1e-6 * scale)
         checked += 1
     assert checked >= 5
+
+
+def test_equilibrium_retrims_when_V0_changes() -> None:
+    # equilibrium(..., V0=45) solves at the thrust trimmed for 45 m/s: the 45 m/s trim
+    tr45 = MODEL.trim_straight(45.0)
+    guess = np.array(tr45.x)
+    guess[[0, 9]] += (0.5, 0.002)
+    eq = MODEL.equilibrium(guess, V0=45.0)
+    assert eq.converged and eq.thrust == tr45.thrust
+    np.testing.assert_allclose(eq.x, tr45.x, atol=1e-9)
+
+
+def test_wheel_off_the_ground_extends_its_strut() -> None:
+    # lift the aircraft 0.3 m: no tyre touches (P = 0) and each strut extends toward its stop
+    # at the rate set by the air spring against the linear and orifice damping (no tyre term)
+    x = np.array(TRIM.x)
+    x[8] -= 0.3
+    out = MODEL.outputs(x, steer_angle=0.0)
+    for g, gear in (("n", "n"), ("ml", "m"), ("mr", "m")):
+        gc = laws.gear_constants(PARAMS, gear)
+        assert float(out[f"P_{g}"]) < 1e-12
+        R0 = -laws.air_spring_force(float(out[f"s_{g}"]), gc)
+        want = laws.stroke_rate_closed_form(R0, gc.c_lin, gc.c_o)
+        assert float(out[f"sdot_{g}"]) == pytest.approx(want, rel=1e-9)
+        assert want < 0.0
