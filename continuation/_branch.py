@@ -112,6 +112,14 @@ class Branch:
     def __len__(self) -> int:
         return self.x.shape[0]
 
+    def __repr__(self) -> str:
+        pv = self.param_values
+        labels = " ".join(sp.label for sp in self.special_points)
+        return (
+            f"Branch({len(self)} points, {self.param_name} in [{pv.min():.6g}, {pv.max():.6g}], "
+            f"status={self.status.name}, special points: {labels})"
+        )
+
     @property
     def param_values(self) -> np.ndarray:
         """The continuation parameter along the branch, shape ``(k,)``."""

@@ -251,6 +251,8 @@ def test_branch_is_immutable_and_exports() -> None:
             getattr(br, name)[0] = 0
     with pytest.raises(AttributeError):
         br.status = Status.FAILED  # type: ignore[misc]
+    assert repr(br).startswith(f"Branch({len(br)} points, B in [1, 2.5], status=REACHED_BOUND")
+    assert "HB1" in repr(br)
     d = br.to_dict()
     text = json.dumps(d)  # plain Python only
     assert json.loads(text)["special_points"][1]["kind"] == "HB"
