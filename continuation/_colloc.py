@@ -17,6 +17,7 @@ A pseudo-arclength (or a fixing) row is appended by the caller.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -216,29 +217,46 @@ class Collocation:
             J = np.array([self.prob.jac_x_dense(x, p) for x in pts])
         return J.reshape(*Xc.shape, n)
 
-    def eval_fp(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
-        """``∂f/∂lam`` at every collocation point, shape of ``Xc``."""
+    def eval_fp(
+        self, Xc: np.ndarray, lam: float, counter: dict, F: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``∂f/∂lam`` at every collocation point, shape of ``Xc``.
+
+        Without the problem's ``dfdp``: a forward difference reusing ``F = f(Xc, lam)`` when
+        given (one sweep over the points; relative error ~1e-8, which only enters the Newton
+        matrix and the tangent: the corrector still converges to full accuracy, and a fold
+        located where the tangent's parameter component vanishes moves by the square of
+        it), otherwise a central difference (two sweeps).
+        """
         pts = Xc.reshape(-1, self.n)
         p = self.full_p(lam)
         if self.prob.dfdp is not None:
             counter["njev"] += pts.shape[0]
             D = np.array([self.prob.jac_p(x, p, self.param) for x in pts])
             return D.reshape(Xc.shape)
-        # Central differences of the whole field in lam: two sweeps over the points.
+        if F is not None:
+            h = math.sqrt(np.finfo(float).eps) * max(1.0, abs(lam))
+            return (self.eval_f(Xc, lam + h, counter) - F) / h
         h = np.cbrt(np.finfo(float).eps) * max(1.0, abs(lam))
         Fp = self.eval_f(Xc, lam + h, counter)
         Fm = self.eval_f(Xc, lam - h, counter)
         return (Fp - Fm) / (2.0 * h)
 
     # -- the system ----------------------------------------------------------------------------
-    def residual(self, u: np.ndarray, dXref: np.ndarray, counter: dict) -> np.ndarray:
+    def residual(
+        self, u: np.ndarray, dXref: np.ndarray, counter: dict, keep: dict | None = None
+    ) -> np.ndarray:
         """Collocation, periodicity and phase residuals, ``(size - 1,)``.
 
-        ``dXref`` is ``d/dtau`` of the reference orbit at the Gauss points.
+        ``dXref`` is ``d/dtau`` of the reference orbit at the Gauss points. When ``keep`` is
+        given, ``keep["F"]`` receives ``f`` at the Gauss points (for :meth:`bordered_jacobian`
+        at the same ``u``).
         """
         X, T, lam = self.split(u)
         Xc, dXc = self.at_gauss(X)
         F = self.eval_f(Xc, lam, counter)
+        if keep is not None:
+            keep["F"] = F
         coll = (dXc - T * F).ravel()
         per = X[0] - X[-1]
         phase = self.phase(Xc, dXref)
@@ -263,19 +281,26 @@ class Collocation:
         return _bordered_pattern(self.ntst, self.ncol, self.n)
 
     def bordered_jacobian(
-        self, u: np.ndarray, dXref: np.ndarray, border: np.ndarray, counter: dict
+        self,
+        u: np.ndarray,
+        dXref: np.ndarray,
+        border: np.ndarray,
+        counter: dict,
+        F: np.ndarray | None = None,
     ) -> tuple[sp.csc_matrix, np.ndarray]:
         """Square CSC matrix: the Jacobian of :meth:`residual` with ``border`` as last row.
 
         Also returns the blocks ``∂f/∂x`` at the Gauss points (``(ntst, ncol, n, n)``), from
-        which the Floquet multipliers are computed.
+        which the Floquet multipliers are computed. ``F`` (``f`` at the Gauss points of ``u``,
+        from :meth:`residual`) saves one sweep of evaluations.
         """
         X, T, lam = self.split(u)
         n = self.n
         Xc, _ = self.at_gauss(X)
         Jx = self.eval_jac(Xc, lam, counter)
-        F = self.eval_f(Xc, lam, counter)
-        Fp = self.eval_fp(Xc, lam, counter)
+        if F is None:
+            F = self.eval_f(Xc, lam, counter)
+        Fp = self.eval_fp(Xc, lam, counter, F)
         eye = np.eye(n)
         # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
         blocks = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[

@@ -415,9 +415,10 @@ class _Solver:
         u = u0.copy()
         last_norm = math.inf
         for it in range(1, st.newton_max_iter + 1):
-            G = col.residual(u, dXref, self.counter)
+            keep: dict = {}
+            G = col.residual(u, dXref, self.counter, keep)
             g = float(row @ u) - target
-            M, Jx = col.bordered_jacobian(u, dXref, row, self.counter)
+            M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, keep["F"])
             try:
                 lu = _factorize(M)
             except RuntimeError:

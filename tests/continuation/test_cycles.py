@@ -674,6 +674,11 @@ def test_collocation_jacobian_against_central_differences(ncol: int) -> None:
     M, _ = col.bordered_jacobian(u, dXref, border, counter)
     M = M.toarray()
     assert np.allclose(M[-1], border)
+    # the corrector's variant reuses f from the residual (forward difference in the parameter)
+    keep: dict = {}
+    col.residual(u, dXref, counter, keep)
+    M2 = col.bordered_jacobian(u, dXref, border, counter, keep["F"])[0].toarray()
+    assert np.allclose(M2, M, rtol=1e-6, atol=1e-6 * np.max(np.abs(M)))
     for _ in range(3):
         d = rng.normal(size=col.size)
         h = 1e-6
