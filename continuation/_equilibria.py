@@ -231,15 +231,20 @@ def _split_spectrum(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return real, pairs
 
 
-def _hopf_test(lam: np.ndarray) -> float:
+def _hopf_test(lam: np.ndarray, settings: Settings) -> float:
     """Sign of ``prod_{i<j} (λ_i + λ_j)`` (= sign of det of the bialternate product 2A⊙I).
 
     Mixed real/complex and pair/pair factors come in conjugate products of positive modulus,
     so only sums of two real eigenvalues and the real parts of complex pairs decide the sign.
+    The real part of a pair is shifted by the stability threshold, so that a point with a
+    pair on the axis (e.g. a start exactly at a Hopf point) is classified like the unstable
+    count does (as stable), and the sign change falls in the bracket where that count changes.
     """
     real, pairs = _split_spectrum(lam)
+    finite = lam[np.isfinite(lam)]
+    scale = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
     sums = (real[:, None] + real[None, :])[np.triu_indices(real.size, 1)]
-    factors = np.concatenate([sums, pairs.real])
+    factors = np.concatenate([sums, pairs.real - settings.stability_tol * scale])
     if np.any(factors == 0.0):
         return 0.0
     return -1.0 if np.count_nonzero(factors < 0) % 2 else 1.0
@@ -576,7 +581,7 @@ class _Analysis:
             if settings.compute_eigenvalues:
                 self.lam[i] = _eigenvalues(A, settings)
                 self.nu[i] = _unstable_count(self.lam[i], settings)
-                self.hb_test[i] = _hopf_test(self.lam[i])
+                self.hb_test[i] = _hopf_test(self.lam[i], settings)
             if settings.detect_branch_points:
                 try:
                     sign, logdet = Factorization(bordered(J, t)).log_abs_det_sign()

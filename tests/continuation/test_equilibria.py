@@ -416,3 +416,15 @@ def test_refinement_cap_keeps_unconverged_points() -> None:
     assert_branch_consistent(bt_branch)
     (hb,) = bt_branch.points("HB")
     assert not hb.converged and abs(hb.p[0]) < 1e-2 and abs(hb.data["omega"] - 1.0) < 1e-2
+
+
+@pytest.mark.parametrize("s", [1.0, -1.0])
+def test_start_exactly_at_a_hopf_point(s: float) -> None:
+    # The start (beta1 = 0, x = 0) has its eigenvalues exactly at ±i: it counts as stable and
+    # the Hopf point is reported in the bracket where the unstable count changes by 2.
+    prob = bogdanov_takens(s, x0=(0.0, 0.0), beta1=0.0, beta2=-1.0)
+    br = continue_equilibria(prob, "beta1", (-0.5, 0.5), Settings(ds_max=0.1))
+    assert_branch_consistent(br)
+    (hb,) = br.points("HB")
+    assert abs(hb.p[0]) < 1e-12 and abs(hb.data["omega"] - 1.0) < 1e-10
+    assert br.n_unstable[br.start_index] == 0
