@@ -686,3 +686,21 @@ def test_collocation_jacobian_against_central_differences(ncol: int) -> None:
             2 * h
         )
         assert np.allclose(M[:-1] @ d, fd, rtol=1e-6, atol=1e-6 * np.max(np.abs(fd)))
+
+
+def test_progress_callback_and_no_multipliers() -> None:
+    prob = hopf_normal_form(0.0, 1.0, -1.0)
+    hb = hopf_point(prob, [0.0, 0.0], [0.0, 1.0, -1.0])
+    seen: list[tuple[int, float]] = []
+    st = Settings(ds=0.02, ds_max=0.1, compute_eigenvalues=False)
+    br = continue_cycles(
+        prob, hb, "mu", (-1.0, 0.2), settings=st, progress=lambda k, v: seen.append((k, v))
+    )
+    assert br.status is Status.REACHED_BOUND
+    assert [k for k, _ in seen] == list(range(len(br)))
+    assert np.allclose([v for _, v in seen], br.p[:, 0])
+    # without multipliers: NaN multipliers, counts unknown (-1), nothing claimed stable
+    assert np.all(np.isnan(br.multipliers)) and np.all(br.n_unstable_multipliers == -1)
+    assert not np.any(br.stable) and br.special_points == ()
+    assert br.counters["floquet_sweeps"] == 0
+    assert abs(br.period[-1] - 2 * math.pi) < 1e-8
