@@ -1,0 +1,167 @@
+"""Evaluate calibration candidates against [Y21]'s structure (validation/calibration.py).
+
+Candidates are sets of changes applied to the spec's uncalibrated defaults
+(``reduced_model/spec_uav.toml``); the named ones below are the spec's sets I1 (§12), Z3 and
+Y2 (§13) written in our knobs, and the candidates derived from them here. Examples::
+
+    python validation/calibration/run_calibration.py spec I1 Z3 Y2
+    python validation/calibration/run_calibration.py I1 --speeds 77
+    python validation/calibration/run_calibration.py --base Z3 --sweep k_r=1,1.5,2 --speeds 77
+    python validation/calibration/run_calibration.py C1 --write-toml candidate_C1.toml
+
+Each run writes one JSON file per candidate under ``validation/calibration/results/`` and
+prints a table of the special points. At most 2 worker processes (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from reduced_model import AircraftParameters, spec_parameters
+from reduced_model.parameters import SPEC_PARAMETER_FILE
+from validation.calibration import (
+    TREND_TARGETS,
+    classify_structure,
+    score_structure,
+    score_trend,
+    structure_at,
+)
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+
+_SPEC = spec_parameters()
+_M_SCALE = 6500.0 / _SPEC.mass  # §12: inertias scaled with the mass
+
+# Spec §12 set I1 in our knobs (every other value as spec §6)
+I1: dict[str, float] = {
+    "tyre_n_kf": 0.67,
+    "tyre_n_kb": 0.70,
+    "tyre_n_floor": 0.52,
+    "tyre_m_kb": 0.75,
+    "k_r": 2.5,
+    "mass": 6500.0,
+    "Ix": _SPEC.Ix * _M_SCALE,
+    "Iy": _SPEC.Iy * _M_SCALE,
+    "Iz": _SPEC.Iz * _M_SCALE,
+    "C_m0": 0.045,
+    "C_nb": 0.0,
+}
+# Spec §13 sets: Z3 = I1 + changes; Y2 = I1 + changes
+Z3 = {**I1, "C_m0": 0.12, "P0_n": 0.6e6, "k_r": 1.0, "C_nb": -0.07, "tyre_n_floor": 0.47}
+Y2 = {**I1, "C_m0": 0.10, "P0_n": 0.7e6, "tyre_n_floor": 0.45, "k_r": 1.0, "C_nb": -0.05}
+
+CANDIDATES: dict[str, dict[str, float]] = {"spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2}
+
+
+def candidate_params(changes: dict[str, float]) -> AircraftParameters:
+    """The spec defaults with ``changes`` applied (validated)."""
+    return _SPEC.replace(**changes)
+
+
+def _task(args: tuple[str, dict[str, float], float]) -> tuple[str, float, dict[str, Any]]:
+    name, changes, V0 = args
+    try:
+        st = structure_at(candidate_params(changes), V0)
+    except Exception as exc:  # a bad candidate is a result, not a lost run
+        st = {"V0": V0, "status": "error", "message": f"{type(exc).__name__}: {exc}",
+              "points": [], "segments": [], "order": "", "wall_time": math.nan}  # fmt: skip
+    return name, V0, st
+
+
+def run(
+    cands: dict[str, dict[str, float]], speeds: list[float], jobs: int = 2
+) -> dict[str, dict[str, Any]]:
+    """Structures of every candidate at every speed, in at most ``jobs`` (<= 2) processes."""
+    tasks = [(n, c, V0) for n, c in cands.items() for V0 in speeds]
+    res: dict[str, dict[float, Any]] = {n: {} for n in cands}
+    jobs = max(1, min(2, jobs))
+    if jobs == 1:
+        outs = map(_task, tasks)
+    else:
+        ex = ProcessPoolExecutor(max_workers=jobs)
+        outs = ex.map(_task, tasks)
+    for n, V0, st in outs:
+        res[n][V0] = st
+    if jobs != 1:
+        ex.shutdown()
+    out: dict[str, dict[str, Any]] = {}
+    for n, sts in res.items():
+        st77 = sts.get(77.0)
+        out[n] = {
+            "changes": cands[n],
+            "structures": sts,
+            "score77": score_structure(st77) if st77 and st77["status"] != "error" else None,
+            "trend": score_trend({v: s for v, s in sts.items() if s["status"] != "error"}),
+        }
+    return out
+
+
+def _fmt_points(st: dict[str, Any]) -> str:
+    if st["status"] in ("trim_failed", "error"):
+        return f"{st['status']}: {st['message']}"
+    parts = []
+    for d in st["points"]:
+        if d["artefact"]:
+            continue
+        tag = f"{d['label']} {d['theta']:.4f}@{d['V']:.2f} {d['unstable'][0]}>{d['unstable'][1]}"
+        if d["kind"] == "HB":
+            tag += f" {d['mode'][:4]} w={d['omega']:.3f} l1={d['l1']:+.3g}"
+        parts.append(tag)
+    segs = "".join({"stable": "S", "unstable": "U"}.get(s["stability"], "M")
+                   for s in st["segments"])  # fmt: skip
+    end = f"end θ={st['theta_end']:.3f} V={st['V_end']:.2f} Vmin={st['V_min']:.2f}"
+    return f"[{segs}] " + ", ".join(parts) + f"  ({end}, {st['wall_time']:.1f} s)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", help=f"named candidates ({', '.join(CANDIDATES)})")
+    ap.add_argument("--speeds", default=",".join(f"{v:g}" for v in TREND_TARGETS))
+    ap.add_argument("--base", default="spec", help="base of --sweep and --set")
+    ap.add_argument("--set", action="append", default=[], help="name=value on top of --base")
+    ap.add_argument("--sweep", action="append", default=[], help="name=v1,v2,... on --base")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--tag", default="", help="prefix of the result file names")
+    args = ap.parse_args(argv)
+    speeds = sorted(float(v) for v in args.speeds.split(","))
+    cands: dict[str, dict[str, float]] = {n: CANDIDATES[n] for n in args.names}
+    base = dict(CANDIDATES[args.base])
+    for item in args.set:
+        k, v = item.split("=")
+        base[k] = float(v)
+    if args.set and not args.sweep:
+        cands[args.tag or f"{args.base}+" + "+".join(args.set)] = base
+    for item in args.sweep:
+        k, vals = item.split("=")
+        for v in vals.split(","):
+            cands[f"{args.tag or args.base}:{k}={v}"] = {**base, k: float(v)}
+    if not cands:
+        ap.error("no candidate given")
+    t0 = time.perf_counter()
+    out = run(cands, speeds, args.jobs)
+    RESULTS.mkdir(exist_ok=True)
+    for n, r in out.items():
+        print(f"== {n}   score77={r['score77'] and round(r['score77']['total'], 2)} "
+              f"trend={r['trend']['total']:.1f}")  # fmt: skip
+        for V0 in speeds:
+            st = r["structures"][V0]
+            cls = classify_structure(st) if st["status"] != "error" else "error"
+            print(f"  {V0:5.1f} {cls:28s} {_fmt_points(st)}")
+        safe = n.replace(":", "_").replace("=", "").replace("+", "_").replace("/", "_")
+        with open(RESULTS / f"{safe}.json", "w", encoding="utf-8") as fh:
+            json.dump({"name": n, "base_file": SPEC_PARAMETER_FILE, **r}, fh, indent=1,
+                      default=str)  # fmt: skip
+    print(f"total {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
