@@ -154,16 +154,15 @@ class _Evaluator:
         return np.column_stack([A, fp])
 
     def dA_dir(self, x: np.ndarray, p: np.ndarray, v: np.ndarray) -> Any:
-        """``d/de A(x + e v, p)`` at ``e = 0`` for real ``v`` (central difference)."""
+        """``d/de A(x + e v, p)`` at ``e = 0`` for real ``v`` (central difference).
+
+        This is the matrix ``B(v, .)`` of the symmetric second derivative, so ``w^T`` of it is
+        the gradient of ``w^T A(x) v`` with respect to ``x``.
+        """
         nv = float(np.linalg.norm(v))
-        if nv == 0.0:
-            return (
-                sp.csc_matrix((self.n, self.n)) if self._sparse(x, p) else np.zeros((self.n,) * 2)
-            )
         h = _CBRT_EPS * max(1.0, float(np.max(np.abs(x))))
-        u = v / nv
-        D = (self.A(x + h * u, p) - self.A(x - h * u, p)) * (nv / (2.0 * h))
-        return D
+        u = v / nv if nv > 0 else v
+        return (self.A(x + h * u, p) - self.A(x - h * u, p)) * (nv / (2.0 * h))
 
     def dA_dp(self, x: np.ndarray, p: np.ndarray) -> Any:
         """``d/dp[param] A(x, p)`` (central difference)."""
@@ -172,9 +171,6 @@ class _Evaluator:
         pp[self.param] += h
         pm[self.param] -= h
         return (self.A(x, pp) - self.A(x, pm)) / (2.0 * h)
-
-    def _sparse(self, x: np.ndarray, p: np.ndarray) -> bool:
-        return sp.issparse(self.prob.jac_x(x, p)) if self.prob.jac is not None else False
 
 
 # -- eigenvalues and test functions ------------------------------------------------------------
