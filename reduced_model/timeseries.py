@@ -420,7 +420,8 @@ class Outcome:
     period : float
         Period of the limit cycle [s] (periodic only; NaN otherwise).
     psi_dot : float
-        Mean heading rate over the window [rad/s] (NaN if undetermined).
+        Mean heading rate over the window [rad/s] (for ``transient`` the current, still
+        drifting estimate; NaN for ``failed`` or if undetermined).
     turn_radius : float
         ``mean V / |psi_dot|`` [m]; ``inf`` for a straight run, NaN if undetermined.
     n_cycles : int
@@ -678,6 +679,7 @@ def classify(
 
     # ---- transient -----------------------------------------------------------------------------
     unit = channel_unit(worst)
+    psi_dot = _heading_rate(t, psi)  # the current estimate, still drifting
     return Outcome(
         OutcomeKind.TRANSIENT,
         f"not settled by t = {t1:.6g} s: {worst} drifts by {drift[worst]:.3g} {unit} and spans "
@@ -690,6 +692,8 @@ def classify(
         maximum={c: float(np.max(data[c])) for c in channels},
         drift={c: drift[c] for c in channels},
         spread={c: spread[c] for c in channels},
+        psi_dot=psi_dot,
+        turn_radius=_turn_radius(means.get("V", math.nan), psi_dot),
     )
 
 

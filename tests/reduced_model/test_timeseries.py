@@ -224,9 +224,11 @@ def test_aliased_cycle_is_not_periodic():
 def test_slow_drift_is_transient_with_its_drift():
     t = np.arange(0.0, 400.0, 0.1)
     V = 77.0 - 0.002 * t  # 0.1 m/s per 50 s, far above 1e-5 * 77
-    out = classify(make_ts(t, V=V))
+    out = classify(make_ts(t, V=V, psi=0.01 * t))
     assert out.kind is OutcomeKind.TRANSIENT and not out.settled
     assert out.drift["V"] == pytest.approx(-0.002 * 50.0, rel=1e-6)  # last sample dropped
+    assert out.psi_dot == pytest.approx(0.01, rel=1e-9)  # current estimate, reported too
+    assert out.turn_radius == pytest.approx(out.mean["V"] / 0.01, rel=1e-9)
     assert "V drifts by -0.1 m/s" in out.message
     assert not settled(make_ts(t, V=V))
 
