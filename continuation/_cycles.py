@@ -157,8 +157,11 @@ class CycleBranch:
     def trivial_multiplier_error(self) -> np.ndarray:
         """``|mu - 1|`` of the multiplier taken as trivial, per orbit: an accuracy indicator.
 
-        It grows when the discretisation does not resolve the linearised flow, e.g. on
-        near-homoclinic orbits that linger by a saddle (raise ``ntst`` there).
+        It grows when the mesh does not resolve the linearised flow (raise ``ntst``), and on
+        near-homoclinic orbits, where the trivial multiplier is intrinsically ill-conditioned
+        (flow direction and unstable Floquet direction almost parallel as the orbit leaves
+        the saddle; on Lorenz: 1e-5 at period 5, 1e-3 at period 8, independent of ``ntst``).
+        The other multipliers are then only qualitatively right (counts, not values).
         """
         return np.min(np.abs(self.multipliers - 1.0), axis=1)
 

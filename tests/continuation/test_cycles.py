@@ -462,9 +462,11 @@ def test_lorenz_homoclinic_explosion() -> None:
     # no spurious fold-of-cycles labels along the near-vertical part
     assert br.special_points == ()
     assert np.all(br.n_unstable_multipliers == 1)
-    # The trivial multiplier is accurate while the orbit's passage near the saddle is resolved
-    # (period up to ~3); beyond, 40 intervals cannot resolve the e^{7 t} growth there, and
-    # the indicator says so rather than being hidden.
+    # Near the homoclinic orbit the flow direction and the unstable Floquet direction become
+    # almost parallel where the orbit leaves the saddle: the trivial multiplier is then
+    # intrinsically ill-conditioned (measured deviation 1e-5 at T = 5, 1e-3 at T = 8, the same
+    # with 40, 80 and 160 intervals, so not a discretisation error). It is accurate up to
+    # T ~ 4; beyond, the indicator reports the loss instead of hiding it.
     early = br.period <= 3.0
     assert np.max(br.trivial_multiplier_error[early]) < TRIVIAL_TOL
     assert_cycle_branch_consistent(br, prob, trivial_tol=None)
