@@ -1,0 +1,877 @@
+"""The one-parameter steering study (issue 5, model_spec §5, §7.1, §8): steady turns in θ_l.
+
+The UAV's reduced model is wrapped as a continuation :class:`~continuation.Problem` and the
+branch of steady turns is continued in the nose-wheel steering angle ``steer_angle`` (θ_l) from
+the straight-run trim at ``V0`` to the end of the branch: the steering bound, or the speed
+``V = sqrt(u² + v²)`` falling below ``V_floor`` (model_spec §9.4: near V → 0 the friction
+regularisation decides the solution, so the diagram is cut there). Every fold (LP) and Hopf
+point (HB) is located by the engine; each Hopf point is classified by its critical eigenvector
+(steering versus suspension mode, see :func:`steering_share`) and by the sign of its first
+Lyapunov coefficient; the periodic orbits born at each steering Hopf point are continued with
+their Floquet multipliers. The branch is cut into segments L1, L2, ... between special points,
+each with its stability.
+
+Failure is a value: each stage (trim, branch, cycles) has a :class:`StageReport` with a status
+and a message, and a study whose continuation stops part-way keeps everything computed up to
+there. Library code: no printing, plotting or files (``progress`` callback and ``logging``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from continuation import (
+    Branch,
+    ContinuationError,
+    CycleBranch,
+    Event,
+    Problem,
+    Settings,
+    SpecialPoint,
+    Status,
+    continue_cycles,
+    continue_equilibria,
+)
+from reduced_model import REDUCED_STATES, AircraftParameters, GroundModel, TrimError, state_index
+
+__all__ = [
+    "DEFAULT_BRANCH_SETTINGS",
+    "DEFAULT_CYCLE_SETTINGS",
+    "STEERING_SHARE_THRESHOLD",
+    "CycleFamily",
+    "HopfMode",
+    "Segment",
+    "StagePoint",
+    "StageReport",
+    "SteeringStudy",
+    "steering_problem",
+    "steering_share",
+    "steering_study",
+]
+
+log = logging.getLogger(__name__)
+
+ProgressFn = Callable[[str, int, float, float], None]
+"""``progress(stage, points_computed, theta, V)``: stage name, count so far, current θ_l [rad]
+and current speed V [m/s] (NaN when unknown)."""
+
+DEFAULT_BRANCH_SETTINGS = Settings(ds=1e-3, ds_max=0.05, max_steps=4000)
+"""Step control of the equilibrium branch. Arclength is measured in SI units of the states and
+θ_l, so it is dominated by the speed: ds_max = 0.05 means at most ~0.05 m/s of speed change per
+step, which resolves the flat folds at θ_l ≈ 0.0035–0.0094 rad (see docs of the study tests)."""
+
+DEFAULT_CYCLE_SETTINGS = Settings(ds=0.05, ds_max=2.0, max_steps=80)
+"""Step control of the periodic-orbit families (first orbit amplitude 0.05 in L2 norm). With
+the spec defaults the family from the steering Hopf point is a canard-like explosion at almost
+fixed θ_l ≈ 0.1748 rad whose period grows by only ~0.05 s per orbit, at ~0.4 s of wall time per
+orbit: 80 orbits reach a period of ~27 s (V 7.6–10.6 m/s)."""
+
+STEERING_SHARE_THRESHOLD = 0.5
+"""A Hopf point is a *steering* Hopf when :func:`steering_share` of its eigenvector is at least
+this value, otherwise a *suspension* Hopf."""
+
+_STEERING_STATES = ("u", "v", "r")
+
+
+def steering_problem(
+    params: AircraftParameters, V0: float | None = None
+) -> tuple[Problem, GroundModel, Any]:
+    """The UAV as a continuation problem in ``steer_angle``, started at the straight trim.
+
+    Parameters
+    ----------
+    params : AircraftParameters
+        The parameter set; ``V0`` (if given) replaces ``params.V0``.
+    V0 : float, optional
+        Straight-run speed [m/s] whose trim fixes the constant thrust (model_spec §5.2).
+
+    Returns
+    -------
+    problem : Problem
+        ``f(x, p)`` with ``x`` the 12 reduced states (``REDUCED_STATES``) and ``p = (θ_l,)``.
+    model : GroundModel
+        The model (thrust trimmed at V0).
+    trim : TrimResult
+        The straight-run trim (the start point, θ_l = 0).
+
+    Raises
+    ------
+    TrimError
+        No straight-run trim at V0.
+    """
+    if V0 is not None and float(V0) != params.V0:
+        params = params.replace(V0=float(V0))
+    model = GroundModel(params)
+    trim = model.trim_straight()
+    vf = model.vector_field(free=("steer_angle",))
+    p0 = np.array([0.0])
+    prob = Problem(vf.f, trim.x, p0, jac=vf.jac, dfdp=vf.dfdp, names=vf.names)
+    return prob, model, trim
+
+
+def _state_weights(params: AircraftParameters, omega: float) -> np.ndarray:
+    """Per-state scales that turn an eigenvector into comparable velocity-like entries [m/s].
+
+    Velocities (u, v, w) as they are; body rates (p, q, r) times the wheelbase
+    ``a_n + a_m`` (the speed they give at the gear); angles (φ, θ) times ``ω`` (their rate)
+    times the wheelbase; heights and strokes (Z_g, s_*) times ``ω`` (their rate).
+    """
+    L = params.a_n + params.a_m
+    w = np.ones(len(REDUCED_STATES))
+    for name in ("p", "q", "r"):
+        w[state_index(name)] = L
+    for name in ("phi", "theta"):
+        w[state_index(name)] = omega * L
+    for name in ("Z_g", "s_n", "s_ml", "s_mr"):
+        w[state_index(name)] = omega
+    return w
+
+
+def steering_share(q: np.ndarray, params: AircraftParameters, omega: float) -> float:
+    """Share of the Hopf eigenvector's energy in the steering states (u, v, r), in [0, 1].
+
+    The complex eigenvector ``q`` (``A q = iω q``) is first made dimensionally comparable by
+    :func:`_state_weights` (every entry becomes a velocity-like amplitude in m/s: linear
+    velocities as they are, rates times the wheelbase, angles and displacements times ω), then
+    ``share = Σ_{u,v,r} |w_i q_i|² / Σ_i |w_i q_i|²``. The slow speed–sideslip–yaw mode of
+    [Y21]'s cycle gives a share near 1; a heave/pitch/roll suspension mode (w, q, p, Z_g,
+    strokes) a share near 0. The measure is invariant to the eigenvector's complex scaling.
+    """
+    qa = np.asarray(q, dtype=complex).reshape(-1)
+    if qa.size != len(REDUCED_STATES) or not np.all(np.isfinite(qa)):
+        return math.nan
+    e = np.abs(_state_weights(params, omega) * qa) ** 2
+    total = float(e.sum())
+    if total <= 0.0:
+        return math.nan
+    idx = [state_index(n) for n in _STEERING_STATES]
+    return float(e[idx].sum() / total)
+
+
+class HopfMode:
+    """Names of the Hopf classifications (plain strings, for export)."""
+
+    STEERING = "steering"
+    SUSPENSION = "suspension"
+    SUPERCRITICAL = "supercritical"
+    SUBCRITICAL = "subcritical"
+    UNDETERMINED = "undetermined"
+
+
+@dataclass(frozen=True)
+class StageReport:
+    """What one stage of the study did.
+
+    ``status`` is ``"ok"`` (finished normally: a bound, the speed floor, the period bound),
+    ``"partial"`` (stopped part-way by a numerical failure: results up to there are kept),
+    ``"failed"`` (nothing usable) or ``"skipped"``; ``message`` says where and why;
+    ``wall_time`` in seconds.
+    """
+
+    name: str
+    status: str
+    message: str
+    wall_time: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "status": self.status,
+            "message": self.message,
+            "wall_time": self.wall_time,
+        }
+
+
+@dataclass(frozen=True)
+class StagePoint:
+    """One special point of the steering branch, with the study's classification.
+
+    Attributes
+    ----------
+    kind, label : str
+        Engine kind (``"LP"``, ``"HB"``, ``"BP"``) and running label (``"LP1"``, ``"HB1"``).
+    index : int
+        Branch index just before the point.
+    theta : float
+        Steering angle θ_l [rad]. ``parameters`` holds it by name (``steer_angle``) with ``V0``.
+    V, beta, r : float
+        Speed sqrt(u² + v²) [m/s], sideslip atan2(v, u) [rad], yaw rate [rad/s] at the point.
+    x : ndarray (12,)
+        State.
+    converged : bool
+        Whether the engine's refinement met its tolerance.
+    unstable_before, unstable_after : int
+        Unstable-eigenvalue counts of the segments on either side (taken away from the point;
+        the engine's own ``unstable_change`` is kept in ``engine_unstable_change``).
+    omega, l1 : float
+        Hopf frequency [rad/s] and first Lyapunov coefficient (NaN for other kinds).
+    criticality : str
+        ``supercritical`` (l1 < 0), ``subcritical`` (l1 > 0) or ``undetermined`` (Hopf only).
+    mode : str
+        ``steering`` or ``suspension`` (Hopf only, see :func:`steering_share`).
+    steering_share : float
+        The measure behind ``mode`` (NaN for other kinds).
+    """
+
+    kind: str
+    label: str
+    index: int
+    theta: float
+    V: float
+    beta: float
+    r: float
+    x: np.ndarray
+    converged: bool
+    parameters: dict[str, float]
+    unstable_before: int = -1
+    unstable_after: int = -1
+    engine_unstable_change: tuple[int, int] = (-1, -1)
+    omega: float = math.nan
+    l1: float = math.nan
+    criticality: str = ""
+    mode: str = ""
+    steering_share: float = math.nan
+
+    def __post_init__(self) -> None:
+        x = np.array(self.x, dtype=float)
+        x.setflags(write=False)
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "parameters", dict(self.parameters))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``special_points.json`` object of this point (plain data; NaN stays NaN)."""
+        d: dict[str, Any] = {
+            "kind": self.kind,
+            "label": self.label,
+            "parameters": dict(self.parameters),
+            "V": self.V,
+            "beta_deg": math.degrees(self.beta),
+            "r": self.r,
+            "converged": self.converged,
+            "unstable_before": self.unstable_before,
+            "unstable_after": self.unstable_after,
+            "engine_unstable_change": list(self.engine_unstable_change),
+            "state": dict(zip(REDUCED_STATES, self.x.tolist(), strict=True)),
+        }
+        if self.kind == "HB":
+            d.update(
+                omega=self.omega,
+                period=2.0 * math.pi / self.omega if self.omega > 0 else math.nan,
+                l1=self.l1,
+                criticality=self.criticality,
+                mode=self.mode,
+                steering_share=self.steering_share,
+            )
+        return d
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A piece of the branch between two special points (or an end), labelled L1, L2, ...
+
+    ``start``/``stop`` are branch indices (``stop`` exclusive); ``n_unstable`` is the most
+    common unstable count over the segment's points away from its ends, ``uniform`` whether
+    all those points agree. θ and V ranges in rad and m/s.
+    """
+
+    label: str
+    start: int
+    stop: int
+    stable: bool
+    n_unstable: int
+    uniform: bool
+    theta_range: tuple[float, float]
+    V_range: tuple[float, float]
+    left: str
+    right: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "label": self.label,
+            "start": self.start,
+            "stop": self.stop,
+            "stable": self.stable,
+            "n_unstable": self.n_unstable,
+            "uniform": self.uniform,
+            "theta_range": list(self.theta_range),
+            "V_range": list(self.V_range),
+            "left": self.left,
+            "right": self.right,
+        }
+
+
+@dataclass(frozen=True)
+class CycleFamily:
+    """The periodic orbits born at one steering Hopf point.
+
+    Per orbit ``k`` (arrays of the family's length): ``theta`` [rad], ``period`` [s],
+    ``stable`` (Floquet), and min/max/mean over the orbit (time averages) of ``V`` [m/s],
+    ``beta`` [deg] and ``r`` [rad/s]. ``branch`` is the engine's :class:`CycleBranch` (orbit
+    states through ``branch.orbit(k)``); ``status``/``message`` say why the family ended.
+    """
+
+    hopf_label: str
+    branch: CycleBranch | None
+    theta: np.ndarray
+    period: np.ndarray
+    stable: np.ndarray
+    V_min: np.ndarray
+    V_max: np.ndarray
+    V_mean: np.ndarray
+    beta_min: np.ndarray
+    beta_max: np.ndarray
+    beta_mean: np.ndarray
+    r_min: np.ndarray
+    r_max: np.ndarray
+    r_mean: np.ndarray
+    status: str
+    message: str
+
+    def __post_init__(self) -> None:
+        for name in (
+            "theta", "period", "V_min", "V_max", "V_mean", "beta_min", "beta_max",
+            "beta_mean", "r_min", "r_max", "r_mean",
+        ):  # fmt: skip
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        s = np.array(self.stable, dtype=bool)
+        s.setflags(write=False)
+        object.__setattr__(self, "stable", s)
+
+    def __len__(self) -> int:
+        return self.theta.size
+
+    def to_rows(self) -> list[dict[str, Any]]:
+        """One plain row per orbit."""
+        keys = (
+            "theta", "period", "V_min", "V_max", "V_mean", "beta_min", "beta_max",
+            "beta_mean", "r_min", "r_max", "r_mean",
+        )  # fmt: skip
+        rows = []
+        for k in range(len(self)):
+            row: dict[str, Any] = {"hopf": self.hopf_label}
+            row.update({key: float(getattr(self, key)[k]) for key in keys})
+            row["stable"] = bool(self.stable[k])
+            rows.append(row)
+        return rows
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "hopf": self.hopf_label,
+            "status": self.status,
+            "message": self.message,
+            "orbits": self.to_rows(),
+        }
+
+
+@dataclass(frozen=True)
+class SteeringStudy:
+    """Result of :func:`steering_study` (immutable; arrays read-only).
+
+    Attributes
+    ----------
+    V0 : float
+        Straight-run speed of the thrust trim [m/s].
+    thrust : float
+        Trimmed thrust [N] (NaN if the trim failed).
+    theta, V, beta, r : ndarray (k,)
+        The branch cut at the speed floor: θ_l [rad], V [m/s], β [rad], r [rad/s].
+    x : ndarray (k, 12)
+        States along the branch (``REDUCED_STATES``).
+    stable, n_unstable : ndarray (k,)
+        Stability of each branch point (engine counts).
+    special_points : tuple of StagePoint
+        LP/HB/BP points on the cut branch, in branch order.
+    segments : tuple of Segment
+        L1, L2, ... between them.
+    cycles : tuple of CycleFamily
+        One family per steering Hopf point (when ``cycles`` was requested).
+    stages : tuple of StageReport
+        ``trim``, ``branch``, ``cycles`` (in that order).
+    branch : Branch or None
+        The engine's branch (uncut), for restarts (two-parameter curves).
+    V_floor : float
+        Speed floor of the cut [m/s].
+    """
+
+    params: AircraftParameters = field(repr=False)
+    V0: float
+    thrust: float
+    theta: np.ndarray
+    V: np.ndarray
+    beta: np.ndarray
+    r: np.ndarray
+    x: np.ndarray
+    stable: np.ndarray
+    n_unstable: np.ndarray
+    special_points: tuple[StagePoint, ...]
+    segments: tuple[Segment, ...]
+    cycles: tuple[CycleFamily, ...]
+    stages: tuple[StageReport, ...]
+    branch: Branch | None = field(repr=False, default=None)
+    V_floor: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("theta", "V", "beta", "r", "x"):
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        s = np.array(self.stable, dtype=bool)
+        s.setflags(write=False)
+        object.__setattr__(self, "stable", s)
+        n = np.array(self.n_unstable, dtype=int)
+        n.setflags(write=False)
+        object.__setattr__(self, "n_unstable", n)
+        for name in ("special_points", "segments", "cycles", "stages"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+
+    # -- queries ----------------------------------------------------------------------------
+    def __len__(self) -> int:
+        return self.theta.size
+
+    @property
+    def success(self) -> bool:
+        """True when no stage failed or stopped part-way."""
+        return all(s.status in ("ok", "skipped") for s in self.stages)
+
+    def stage(self, name: str) -> StageReport:
+        """The report of stage ``name`` (``trim``, ``branch``, ``cycles``)."""
+        for s in self.stages:
+            if s.name == name:
+                return s
+        raise KeyError(f"no stage {name!r}; stages are {[s.name for s in self.stages]}")
+
+    def points(self, kind: str) -> tuple[StagePoint, ...]:
+        """Special points of one kind (``"LP"``, ``"HB"``, ``"BP"``)."""
+        return tuple(sp for sp in self.special_points if sp.kind == kind)
+
+    def point(self, label: str) -> StagePoint:
+        """The special point labelled ``label`` (e.g. ``"LP2"``)."""
+        for sp in self.special_points:
+            if sp.label == label:
+                return sp
+        raise KeyError(f"no special point {label!r}; have {[s.label for s in self.special_points]}")
+
+    def segment(self, label: str) -> Segment:
+        """The segment labelled ``label`` (e.g. ``"L1"``)."""
+        for s in self.segments:
+            if s.label == label:
+                return s
+        raise KeyError(f"no segment {label!r}; have {[s.label for s in self.segments]}")
+
+    def theta_at_speed(self, V: float, near: float) -> float:
+        """θ_l where the branch passes speed ``V``, on the crossing nearest to θ ``near``.
+
+        Linear interpolation between branch points; NaN if the branch never reaches ``V``.
+        """
+        best, best_d = math.nan, math.inf
+        d = self.V - V
+        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+            if d[i] == d[i + 1]:
+                continue
+            a = d[i] / (d[i] - d[i + 1])
+            th = float(self.theta[i] + a * (self.theta[i + 1] - self.theta[i]))
+            if abs(th - near) < best_d:
+                best, best_d = th, abs(th - near)
+        return best
+
+    def speed_at_theta(self, theta: float, near_V: float) -> float:
+        """Speed where the branch passes θ_l = ``theta``, on the crossing nearest ``near_V``."""
+        best, best_d = math.nan, math.inf
+        d = self.theta - theta
+        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+            if d[i] == d[i + 1]:
+                continue
+            a = d[i] / (d[i] - d[i + 1])
+            V = float(self.V[i] + a * (self.V[i + 1] - self.V[i]))
+            if abs(V - near_V) < best_d:
+                best, best_d = V, abs(V - near_V)
+        return best
+
+    # -- export -----------------------------------------------------------------------------
+    def to_rows(self) -> list[dict[str, Any]]:
+        """One plain row per branch point: θ, V, β [deg], r, every state, stable, n_unstable."""
+        rows = []
+        for i in range(len(self)):
+            row: dict[str, Any] = {
+                "theta": float(self.theta[i]),
+                "V": float(self.V[i]),
+                "beta_deg": math.degrees(float(self.beta[i])),
+                "r": float(self.r[i]),
+            }
+            row.update(zip(REDUCED_STATES, self.x[i].tolist(), strict=True))
+            row["stable"] = bool(self.stable[i])
+            row["n_unstable"] = int(self.n_unstable[i])
+            rows.append(row)
+        return rows
+
+    def special_points_json(self) -> dict[str, Any]:
+        """The content of ``special_points.json``: points, segments, cycles and stage reports."""
+        return {
+            "V0": self.V0,
+            "thrust": self.thrust,
+            "V_floor": self.V_floor,
+            "points": [sp.to_dict() for sp in self.special_points],
+            "segments": [s.to_dict() for s in self.segments],
+            "cycles": [c.to_dict() for c in self.cycles],
+            "stages": [s.to_dict() for s in self.stages],
+        }
+
+
+# ---------------------------------------------------------------------------------------------
+class _Tracker:
+    """Remembers the last state the engine evaluated (for progress lines with the speed)."""
+
+    def __init__(self, f: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> None:
+        self._f = f
+        self.x: np.ndarray | None = None
+
+    def __call__(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        self.x = x
+        return self._f(x, p)
+
+    @property
+    def V(self) -> float:
+        return math.nan if self.x is None else float(math.hypot(self.x[0], self.x[1]))
+
+
+def _cut_index(V: np.ndarray, V_floor: float) -> int:
+    """Number of leading branch points kept: up to (excluding) the first with V < V_floor."""
+    below = np.flatnonzero(V < V_floor)
+    return int(below[0]) if below.size else V.size
+
+
+def _interior_mode(counts: np.ndarray, start: int, stop: int) -> tuple[int, bool]:
+    """Most common count over [start, stop) away from the ends (2 points trimmed each side
+    when the segment is long enough: the engine's counts right next to a special point can be
+    off by one when the crossing eigenvalue is still below its stability tolerance)."""
+    seg = counts[start:stop]
+    if seg.size >= 7:
+        seg = seg[2:-2]
+    elif seg.size >= 3:
+        seg = seg[1:-1]
+    if seg.size == 0:
+        return -1, False
+    values, freq = np.unique(seg, return_counts=True)
+    mode = int(values[np.argmax(freq)])
+    return mode, bool(values.size == 1)
+
+
+def _segments(
+    theta: np.ndarray, V: np.ndarray, counts: np.ndarray, specials: list[SpecialPoint]
+) -> list[Segment]:
+    k = theta.size
+    cuts = [(sp.index + 1, sp.label) for sp in specials]
+    bounds = [(0, "start"), *cuts, (k, "end")]
+    out = []
+    for j in range(len(bounds) - 1):
+        a, left = bounds[j]
+        b, right = bounds[j + 1]
+        if b <= a:
+            continue
+        n_u, uniform = _interior_mode(counts, a, b)
+        th = theta[a:b]
+        vv = V[a:b]
+        out.append(
+            Segment(
+                label=f"L{len(out) + 1}",
+                start=a,
+                stop=b,
+                stable=n_u == 0,
+                n_unstable=n_u,
+                uniform=uniform,
+                theta_range=(float(th.min()), float(th.max())),
+                V_range=(float(vv.min()), float(vv.max())),
+                left=left,
+                right=right,
+            )
+        )
+    return out
+
+
+def _stage_point(
+    sp: SpecialPoint, params: AircraftParameters, V0: float, segs: list[Segment]
+) -> StagePoint:
+    x = np.array(sp.x)
+    theta = float(sp.p[0])
+    before = next((s.n_unstable for s in segs if s.right == sp.label), -1)
+    after = next((s.n_unstable for s in segs if s.left == sp.label), -1)
+    kw: dict[str, Any] = {}
+    if sp.kind == "HB":
+        omega = float(sp.data.get("omega", math.nan))
+        l1 = float(sp.data.get("l1", math.nan))
+        share = steering_share(np.asarray(sp.data.get("q", np.full(12, np.nan))), params, omega)
+        if not math.isfinite(l1) or l1 == 0.0:
+            crit = HopfMode.UNDETERMINED
+        else:
+            crit = HopfMode.SUPERCRITICAL if l1 < 0.0 else HopfMode.SUBCRITICAL
+        mode = (
+            HopfMode.STEERING
+            if math.isfinite(share) and share >= STEERING_SHARE_THRESHOLD
+            else HopfMode.SUSPENSION
+        )
+        kw = dict(omega=omega, l1=l1, criticality=crit, mode=mode, steering_share=share)
+    return StagePoint(
+        kind=sp.kind,
+        label=sp.label,
+        index=int(sp.index),
+        theta=theta,
+        V=float(math.hypot(x[0], x[1])),
+        beta=float(math.atan2(x[1], x[0])),
+        r=float(x[state_index("r")]),
+        x=x,
+        converged=bool(sp.converged),
+        parameters={"steer_angle": theta, "V0": float(V0)},
+        unstable_before=before,
+        unstable_after=after,
+        engine_unstable_change=tuple(int(c) for c in sp.unstable_change),
+        **kw,
+    )
+
+
+def _orbit_stats(cb: CycleBranch, k: int, n_points: int = 401) -> tuple[float, ...]:
+    _, X = cb.orbit(k, n_points)
+    X = X[:-1]  # uniform in time: drop the repeated end point, then plain means are time means
+    V = np.hypot(X[:, 0], X[:, 1])
+    beta = np.degrees(np.arctan2(X[:, 1], X[:, 0]))
+    r = X[:, state_index("r")]
+    return (V.min(), V.max(), V.mean(), beta.min(), beta.max(), beta.mean(),
+            r.min(), r.max(), r.mean())  # fmt: skip
+
+
+def _family(label: str, cb: CycleBranch | None, status: str, message: str) -> CycleFamily:
+    stats = [_orbit_stats(cb, k) for k in range(len(cb))] if cb is not None else []
+    cols = np.array(stats, dtype=float).reshape(-1, 9)
+    return CycleFamily(
+        hopf_label=label,
+        branch=cb,
+        theta=cb.param_values if cb is not None else np.empty(0),
+        period=cb.period if cb is not None else np.empty(0),
+        stable=cb.stable if cb is not None else np.empty(0, dtype=bool),
+        V_min=cols[:, 0],
+        V_max=cols[:, 1],
+        V_mean=cols[:, 2],
+        beta_min=cols[:, 3],
+        beta_max=cols[:, 4],
+        beta_mean=cols[:, 5],
+        r_min=cols[:, 6],
+        r_max=cols[:, 7],
+        r_mean=cols[:, 8],
+        status=status,
+        message=message,
+    )
+
+
+def _engine_stage(status: Status, message: str, what: str) -> tuple[str, str]:
+    if status.success:
+        return "ok", message
+    return "partial", f"{what} stopped part-way: {status.name}: {message}"
+
+
+def steering_study(
+    params: AircraftParameters,
+    V0: float = 77.0,
+    theta_bounds: tuple[float, float] = (0.0, math.pi / 2),
+    V_floor: float = 0.5,
+    cycles: bool = True,
+    settings: Settings | None = None,
+    progress: ProgressFn | None = None,
+    *,
+    cycle_settings: Settings | None = None,
+    period_bound_factor: float = 2.0,
+    ntst: int = 40,
+    ncol: int = 4,
+) -> SteeringStudy:
+    """One-parameter study of steady turns in θ_l at ``V0`` (issue 5 item 1, [Y21] Fig. 4).
+
+    Parameters
+    ----------
+    params : AircraftParameters
+        Parameter set (``V0`` below replaces ``params.V0``).
+    V0 : float
+        Straight-run speed [m/s] that fixes the constant thrust by trim (model_spec §5.2).
+    theta_bounds : (float, float)
+        Steering interval [rad]; the branch starts at θ_l = 0 and must stay inside it.
+    V_floor : float
+        The diagram is cut where the speed first drops below this value [m/s] (the run itself is
+        stopped by a state bound u >= V_floor/2; below the floor the friction regularisation
+        decides the solution, model_spec §9.4).
+    cycles : bool
+        Continue the periodic orbits from every steering Hopf point.
+    settings : Settings, optional
+        Equilibrium continuation settings (default :data:`DEFAULT_BRANCH_SETTINGS`).
+    progress : callable, optional
+        ``progress(stage, points, theta, V)`` after every step of every stage.
+    cycle_settings : Settings, optional
+        Settings of the cycle continuation (default :data:`DEFAULT_CYCLE_SETTINGS`).
+    period_bound_factor : float
+        Cycle families stop when the period exceeds this factor times the Hopf period.
+    ntst, ncol : int
+        Collocation mesh of the cycles.
+
+    Returns
+    -------
+    SteeringStudy
+        Never raises on a numerical failure: a failed trim gives an empty study with the trim
+        stage ``failed``; a continuation that stops part-way keeps its points and says where.
+
+    Raises
+    ------
+    ValueError
+        Bad input (non-positive ``V0``, bad bounds or floor), naming the value.
+    """
+    if not (isinstance(V0, int | float) and math.isfinite(V0) and V0 > 0.0):
+        raise ValueError(f"V0 must be a finite speed > 0 m/s, got {V0!r}")
+    lo, hi = (float(b) for b in theta_bounds)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= 0.0 < hi <= math.pi / 2):
+        raise ValueError(
+            f"theta_bounds must satisfy lo <= 0 < hi <= pi/2 (the branch starts at 0), "
+            f"got {theta_bounds!r}"
+        )
+    if not (math.isfinite(V_floor) and 0.0 <= V_floor < V0):
+        raise ValueError(f"V_floor must be in [0, V0 = {V0:g}) m/s, got {V_floor!r}")
+    settings = DEFAULT_BRANCH_SETTINGS if settings is None else settings
+    cycle_settings = DEFAULT_CYCLE_SETTINGS if cycle_settings is None else cycle_settings
+    params = params.replace(V0=float(V0)) if params.V0 != V0 else params
+    stages: list[StageReport] = []
+
+    def empty(thrust: float) -> SteeringStudy:
+        z = np.empty(0)
+        return SteeringStudy(
+            params=params, V0=float(V0), thrust=thrust, theta=z, V=z, beta=z, r=z,
+            x=np.empty((0, len(REDUCED_STATES))), stable=np.empty(0, dtype=bool),
+            n_unstable=np.empty(0, dtype=int), special_points=(), segments=(), cycles=(),
+            stages=tuple(stages), V_floor=float(V_floor),
+        )  # fmt: skip
+
+    # -- stage 1: trim ------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    try:
+        prob, _model, trim = steering_problem(params)
+    except (TrimError, ContinuationError, ValueError, ArithmeticError) as exc:
+        stages.append(StageReport("trim", "failed", f"straight-run trim at V0 = {V0:g} m/s: {exc}",
+                                  time.perf_counter() - t0))  # fmt: skip
+        stages.append(StageReport("branch", "skipped", "no trim to start from"))
+        stages.append(StageReport("cycles", "skipped", "no branch"))
+        return empty(math.nan)
+    stages.append(
+        StageReport(
+            "trim",
+            "ok",
+            f"thrust {trim.thrust:.6g} N, residual {trim.residual_norm:.2g}, "
+            f"{trim.iterations} Newton iterations",
+            time.perf_counter() - t0,
+        )
+    )
+
+    # -- stage 2: the branch -----------------------------------------------------------------
+    t0 = time.perf_counter()
+    tracker = _Tracker(prob.f)
+    tracked = Problem(tracker, prob.x0, prob.p0, jac=prob.jac, dfdp=prob.dfdp, names=prob.names)
+
+    def branch_progress(step: int, value: float) -> None:
+        if progress is not None:
+            progress("branch", int(step), float(value), tracker.V)
+
+    n_state = len(REDUCED_STATES)
+    state_bounds = [(-math.inf, math.inf)] * n_state
+    state_bounds[state_index("u")] = (0.5 * V_floor, math.inf)
+    events = (Event(lambda x, p: math.hypot(x[0], x[1]) - V_floor, "Vfloor"),) if V_floor else ()
+    try:
+        br = continue_equilibria(
+            tracked, 0, (lo, hi), settings, direction="forward",
+            state_bounds=state_bounds if V_floor > 0 else None, events=events,
+            progress=branch_progress,
+        )  # fmt: skip
+    except (ContinuationError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        stages.append(StageReport("branch", "failed", f"equilibrium continuation from the trim: "
+                                  f"{exc}", time.perf_counter() - t0))  # fmt: skip
+        stages.append(StageReport("cycles", "skipped", "no branch"))
+        return empty(trim.thrust)
+    X = np.array(br.x)
+    Vb = np.hypot(X[:, 0], X[:, 1])
+    cut = _cut_index(Vb, V_floor) if V_floor > 0 else len(br)
+    theta = np.array(br.param_values)[:cut]
+    counts = np.array(br.n_unstable)[:cut]
+    specials = [
+        sp for sp in br.special_points if sp.kind in ("LP", "HB", "BP") and sp.index + 1 < cut
+    ]
+    segs = _segments(theta, Vb[:cut], counts, specials)
+    points = [_stage_point(sp, params, V0, segs) for sp in specials]
+    status, message = _engine_stage(br.status, br.message, "the branch")
+    if status == "partial":
+        where = f"at theta = {theta[-1]:.6g} rad, V = {Vb[cut - 1]:.4g} m/s" if cut else ""
+        message = f"{message} (last point {where}, {cut} points kept)"
+    elif cut < len(br):
+        th_cut = float(br.param_values[cut])
+        message = (f"speed fell below V_floor = {V_floor:g} m/s at theta = {th_cut:.6g} rad "
+                   f"(diagram cut there; engine: {br.message})")  # fmt: skip
+    stages.append(StageReport("branch", status, message, time.perf_counter() - t0))
+    log.info("steering branch: %d points, %s", cut, message)
+
+    # -- stage 3: cycles ----------------------------------------------------------------------
+    families: list[CycleFamily] = []
+    t0 = time.perf_counter()
+    if not cycles:
+        stages.append(StageReport("cycles", "skipped", "cycles not requested"))
+    else:
+        steering_hb = [
+            (sp, pt) for sp, pt in zip(specials, points, strict=True)
+            if pt.kind == "HB" and pt.mode == HopfMode.STEERING
+        ]  # fmt: skip
+        notes = []
+        worst = "ok"
+        for sp, pt in steering_hb:
+            T_h = 2.0 * math.pi / pt.omega
+
+            def cyc_progress(k: int, value: float, _lab: str = pt.label) -> None:
+                if progress is not None:
+                    progress(f"cycles {_lab}", int(k), float(value), math.nan)
+
+            try:
+                cb = continue_cycles(
+                    prob, sp, 0, (lo, hi), ntst=ntst, ncol=ncol, settings=cycle_settings,
+                    period_bound=period_bound_factor * T_h, progress=cyc_progress,
+                )  # fmt: skip
+            except (ContinuationError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                families.append(_family(pt.label, None, "failed", str(exc)))
+                notes.append(f"{pt.label}: failed to start: {exc}")
+                worst = "partial"
+                continue
+            st, msg = _engine_stage(cb.status, cb.message, f"cycles from {pt.label}")
+            if st != "ok":
+                worst = "partial"
+            families.append(_family(pt.label, cb, st, msg))
+            notes.append(f"{pt.label}: {len(cb)} orbits, {cb.status.name}: {cb.message}")
+        if not steering_hb:
+            stages.append(StageReport("cycles", "ok", "no steering Hopf point on the branch",
+                                      time.perf_counter() - t0))  # fmt: skip
+        else:
+            stages.append(StageReport("cycles", worst, "; ".join(notes), time.perf_counter() - t0))
+
+    return SteeringStudy(
+        params=params,
+        V0=float(V0),
+        thrust=float(trim.thrust),
+        theta=theta,
+        V=Vb[:cut],
+        beta=np.arctan2(X[:cut, 1], X[:cut, 0]),
+        r=X[:cut, state_index("r")],
+        x=X[:cut],
+        stable=counts == 0,
+        n_unstable=counts,
+        special_points=tuple(points),
+        segments=tuple(segs),
+        cycles=tuple(families),
+        stages=tuple(stages),
+        branch=br,
+        V_floor=float(V_floor),
+    )
