@@ -9,9 +9,10 @@ Commands (each takes ``--params FILE``, default the shipped set, and ``--out DIR
 
 Bad input (an invalid parameter file, a bad number, a steering angle outside [-π/2, π/2], a
 non-positive speed, an unwritable output directory) is reported as ONE line on stderr with exit
-status 2, before any long computation starts. A run that fails numerically is not bad input: it
-is written out with its status and the command exits 0 (``simulate`` exits 1 only if the run
-ended before its end time, so scripts can tell).
+status 2, before any long computation starts. A run that fails numerically (a wheel lifts, the
+integrator fails, a trim does not exist at one of the speeds) is not bad input: it is written out
+with its status and message and the command exits 0, so ``make report`` keeps its files; the
+status is in ``summary.json`` (``status``) and on stdout.
 """
 
 from __future__ import annotations
@@ -309,7 +310,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"turn radius: {outcome.turn_radius:.6g} m")
     for f in files:
         print(f"wrote {f}")
-    return 0 if ts.success else 1
+    return 0
 
 
 def _cmd_params_show(args: argparse.Namespace) -> int:
@@ -382,7 +383,7 @@ def _cmd_params_trim(args: argparse.Namespace) -> int:
         from validation._io import write_json
 
         print(f"wrote {write_json({'file': str(path), 'rows': rows}, out / 'trim.json')}")
-    return 0 if all(r["status"] == "converged" for r in rows) else 1
+    return 0
 
 
 # ---- entry point -----------------------------------------------------------------------------

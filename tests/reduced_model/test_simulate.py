@@ -45,7 +45,13 @@ def test_straight_run_stays_straight():
     model = GroundModel(default_parameters())  # V0 = 77 m/s
     V0 = model.params.V0
     x0 = straight_run_initial_state(model, V0)
-    ts = simulate(model, x0, 200.0, 0.0)
+    calls = []
+    ts = simulate(model, x0, 200.0, 0.0, progress=lambda t, t_end: calls.append((t, t_end)))
+    assert [c[0] for c in calls] == pytest.approx(np.arange(10.0, 201.0, 10.0))  # 10 s pieces
+    assert all(c[1] == 200.0 for c in calls)
+    trim = model.trim_straight(V0)
+    np.testing.assert_allclose([ts.P_n[0], ts.P_ml[0], ts.P_mr[0]], trim.loads, rtol=1e-12)
+    np.testing.assert_allclose([ts.s_n[0], ts.s_ml[0], ts.s_mr[0]], trim.strokes, rtol=1e-12)
     assert ts.status is RunStatus.COMPLETED and ts.source == "reduced"
     assert ts.t[-1] == pytest.approx(200.0) and len(ts) == 4001  # 0.05 s sampling
     assert np.max(np.abs(ts.Y)) < 1e-6

@@ -247,12 +247,13 @@ def test_simulate_short_run_writes_files(tmp_path):
 
 def test_simulate_failed_run_is_written_with_status(cli, tmp_path):
     # 0.1 rad at 77 m/s lifts the inner main wheel (see test_simulate): not bad input, so the
-    # files are written, the status says why, and the exit status is 1.
+    # files are written, the status says why, and the exit status is 0 (a result, not an error).
     out = tmp_path / "fail"
     proc = cli(
         "simulate", "--steer", "0.1", "--t-end", "30", "--quiet", "--no-plots", "--out", str(out)
     )
-    assert proc.returncode == 1 and proc.stderr == ""
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert proc.stdout.startswith("run: liftoff at t = ")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "liftoff" and "right main" in summary["message"]
     assert summary["classification"]["kind"] == "failed"
