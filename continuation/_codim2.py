@@ -277,7 +277,7 @@ def _solve_both(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def _unstable_count(ev: np.ndarray, settings: Settings) -> int:
-    tol = getattr(settings, "stability_tol", 1e-8)
+    tol = getattr(settings, "stability_tol", 1e-10)
     scale = max(1.0, float(np.max(np.abs(ev)))) if ev.size else 1.0
     return int(np.sum(ev.real > tol * scale))
 

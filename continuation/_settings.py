@@ -46,7 +46,7 @@ class Settings:
     """Bracket width (in arclength) at which bisection on a test function stops."""
     neutral_saddle_tol: float = 1e-8
     """|Im λ| below this (relative) counts a pair as real: a neutral saddle, not a Hopf point."""
-    stability_tol: float = 1e-8
+    stability_tol: float = 1e-10
     """An eigenvalue counts as unstable when ``Re λ > stability_tol * max(1, max|λ|)``."""
     dense_eig_max_n: int = 200
     """Up to this state dimension all eigenvalues are computed densely (even for a sparse

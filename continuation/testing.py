@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ._problem import Problem
+from ._settings import Settings
 
 # Change of the unstable count expected at each kind of special point (absolute value).
 _EXPECTED_CHANGE = {"LP": (1,), "BP": (1,), "HB": (2,)}
@@ -83,7 +84,7 @@ def assert_branch_consistent(
             assert r <= tol, f"|f| = {r:.3e} > {tol:.1e} at point {i} (p = {p[i]})"
     lam = getattr(branch, "eigenvalues", None)
     nu = getattr(branch, "n_unstable", None)
-    stab_tol = settings.stability_tol if settings is not None else 1e-8
+    stab_tol = settings.stability_tol if settings is not None else Settings().stability_tol
     if lam is not None and nu is not None and np.all(np.asarray(nu) >= 0):
         lam = np.asarray(lam)
         nu = np.asarray(nu)
