@@ -419,13 +419,18 @@ class _Solver:
         last_norm = math.inf
         for it in range(1, st.newton_max_iter + 1):
             keep: dict = {}
-            G = col.residual(u, dXref, self.counter, keep)
-            g = float(row @ u) - target
-            M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, keep["F"])
             try:
+                G = col.residual(u, dXref, self.counter, keep)
+                if not np.all(np.isfinite(G)):
+                    return None
+                M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, keep["F"])
                 lu = _factorize(M)
-            except RuntimeError:
+            except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+                # The field failed outside its domain (or SuperLU found the matrix exactly
+                # singular): a failed correction, handled by a smaller step, not a lost run.
+                logger.debug("corrector evaluation failed: %s", exc)
                 return None
+            g = float(row @ u) - target
             self.counter["lu_factorizations"] += 1
             du = lu.solve(-np.append(G, g))
             self.counter["newton_iterations"] += 1
@@ -479,6 +484,8 @@ def _measures(col: Collocation, u: np.ndarray) -> tuple[float, np.ndarray]:
 
 def _critical(mu: np.ndarray, kind: str) -> complex | None:
     """The multiplier a PD or NS test follows (nearest the unit circle of its type)."""
+    if not np.all(np.isfinite(mu)):
+        return None
     keep = np.ones(mu.size, dtype=bool)
     keep[trivial_index(mu)] = False
     m = mu[keep]
@@ -594,13 +601,20 @@ def continue_cycles(
         if not st.compute_eigenvalues:
             return np.full(prob.n, np.nan + 0j)
         _, T, _ = c.split(u)
-        with np.errstate(over="ignore", divide="ignore"):
-            mu, sweeps, warm[0] = floquet_multipliers(c, T, Jx, warm[0])
+        if not np.all(np.isfinite(Jx)):
+            return np.full(prob.n, np.nan + 0j)
+        try:
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                mu, sweeps, warm[0] = floquet_multipliers(c, T, Jx, warm[0])
+        except np.linalg.LinAlgError as exc:  # a singular interval block: no multipliers
+            logger.debug("Floquet multipliers failed: %s", exc)
+            warm[0] = None
+            return np.full(prob.n, np.nan + 0j)
         counter["floquet_sweeps"] += sweeps
         return mu
 
     def counts_of(mu: np.ndarray) -> tuple[int, int, int]:
-        if not st.compute_eigenvalues:
+        if not st.compute_eigenvalues or not np.all(np.isfinite(mu)):
             return (-1, -1, -1)
         return count_unstable(mu)
 
@@ -785,7 +799,7 @@ def _detect(
     col = new.col
     lam_prev, lam_new = prev.u[-1], new.u[-1]
     c0, c1 = prev.counts, new.counts
-    have_mu = st.compute_eigenvalues and c0[0] >= 0
+    have_mu = st.compute_eigenvalues and c0[0] >= 0 and c1[0] >= 0
     # LPC: the parameter component of the tangent changes sign *and* the branch really turns
     # (the located extreme lies beyond both neighbours by more than the corrector noise) *and*
     # a real multiplier crosses +1. Near-homoclinic branches are almost vertical: the tangent
@@ -882,7 +896,7 @@ def _locate(solver, prev: _Point, new: _Point, test, multipliers, st: Settings) 
         u, _, lu, Jx = res
         v = _tangent(lu, col, prev.v)
         mu = multipliers(col, u, Jx)
-        counts = count_unstable(mu) if st.compute_eigenvalues else (-1, -1, -1)
+        counts = count_unstable(mu) if np.all(np.isfinite(mu)) else (-1, -1, -1)
         pt = _Point(col, u, v, mu, counts, prev.s + s)
         fs = test(pt)
         best = pt

@@ -706,3 +706,19 @@ def test_progress_callback_and_no_multipliers() -> None:
     assert not np.any(br.stable) and br.special_points == ()
     assert br.counters["floquet_sweeps"] == 0
     assert abs(br.period[-1] - 2 * math.pi) < 1e-8
+
+
+def test_field_raising_outside_its_domain_is_a_failed_step() -> None:
+    """A field that raises (like a trim that fails) beyond radius 0.5 ends the run cleanly."""
+
+    def f(x, p):
+        r2 = x[0] ** 2 + x[1] ** 2
+        if r2 > 0.25:
+            raise ValueError("outside the model's domain")
+        return np.array([p[0] * x[0] - x[1] - x[0] * r2, x[0] + p[0] * x[1] - x[1] * r2])
+
+    prob = Problem(f, [0.0, 0.0], [0.0], names=("mu",))
+    hb = hopf_point(prob, [0.0, 0.0], [0.0])
+    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=Settings(ds=0.05, ds_min=1e-4))
+    assert br.status is Status.NEWTON_FAILED and len(br) >= 3
+    assert np.all(br.amplitude < 0.5)
