@@ -94,6 +94,25 @@ def test_steady_turn_matches_newton_equilibrium(model60):
     assert ts.Y[-1] != 0.0 and out.mean["r"] > 0.0  # positive steering turns right
 
 
+def test_slow_turn_at_0p1_rad_matches_newton_equilibrium(model60):
+    # The brief's θ_l = 0.1 rad at V0 = 60 m/s. Released from the 60 m/s straight run the inner
+    # wheel lifts (test below); released at 12 m/s the run settles on the slow, small-radius
+    # branch (least-damped eigenvalues -0.24 ± 0.20i 1/s), within 1e-6 in 200 s.
+    theta = 0.1
+    ts = simulate_test_point(model60, TestPoint(60.0, 12.0, theta, 2.0), t_end=200.0)
+    assert ts.status is RunStatus.COMPLETED
+    x_end = end_state(ts)
+    eq = model60.equilibrium(x_end, steer_angle=theta)
+    assert eq.converged and eq.stable
+    scale = np.abs(eq.x) + np.array([1.0] * 3 + [1e-2] * 3 + [1e-2] * 2 + [1.0] + [0.1] * 3)
+    assert np.max(np.abs(x_end - eq.x) / scale) < 1e-6
+    out = classify(ts)
+    assert out.kind is OutcomeKind.STEADY, out.message
+    V_star = math.hypot(eq.x[0], eq.x[1])
+    assert out.mean["V"] == pytest.approx(V_star, rel=1e-6)
+    assert 5.0 < V_star < 20.0 and out.turn_radius < 200.0  # slow and tight
+
+
 def test_stop_when_settled_ends_early_on_the_same_turn(model60):
     tp = TestPoint(60.0, 60.0, 0.005, 2.0)
     full = simulate_test_point(model60, tp, t_end=2000.0, sample_period=0.25)
