@@ -99,6 +99,10 @@ class SimulationLimits:
     speed_limit: float = 400.0
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.liftoff_load, int | float) and math.isfinite(self.liftoff_load)):
+            raise ValueError(
+                f"SimulationLimits.liftoff_load must be finite, got {self.liftoff_load!r}"
+            )
         for name in ("liftoff_time", "roll_limit", "stop_speed", "speed_limit"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
@@ -288,6 +292,10 @@ def simulate(
         raise ValueError("x_init must be finite")
     if not (math.isfinite(t_end) and t_end > t_start):
         raise ValueError(f"t_end must be finite and > t_start = {t_start}, got {t_end!r}")
+    if not (math.isfinite(chunk) and chunk > 0):
+        raise ValueError(f"chunk must be finite and > 0 s, got {chunk!r}")
+    if not (math.isfinite(settle_window) and settle_window > 0):
+        raise ValueError(f"settle_window must be finite and > 0 s, got {settle_window!r}")
     if method not in ("Radau", "BDF", "LSODA"):
         raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA' (stiff), got {method!r}")
     steer_fn, breaks, steer_desc = _steer_function(steer, bound.params.steer_angle)
@@ -367,7 +375,10 @@ def simulate(
             )
             if len(recent) > 2 and settled(recent, settle_window, **dict(settle_options or {})):
                 settled_early = True
-                message = f"stopped at t = {t_b:.6g} s: settled for the last {settle_window:g} s"
+                message = (
+                    f"ended early at t = {t_b:.6g} s: steady or periodic over the last "
+                    f"{settle_window:g} s"
+                )
                 break
 
     work_out: dict[str, float] = {k: float(v) for k, v in work.items()}
