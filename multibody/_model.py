@@ -27,6 +27,7 @@ Nothing in here holds a parameter value: all numbers come from :class:`AircraftP
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +55,31 @@ from ._mass import GEARS, MassSplit, split_mass, tyre_radius
 
 _ZERO6 = [[0.0] * 6 for _ in range(6)]
 
+SYMBOLIC_KINDS: tuple[str, ...] = ("oleo", "aero", "tyre")
+"""User-function groups that can be recorded as symbolic (C++) expressions."""
+
+
+def symbolic_kinds(symbolic: bool | str | Iterable[str], params: Any = None) -> frozenset[str]:
+    """Normalise the ``symbolic`` switch: False (none), True (all), a subset of the kinds, or
+    ``"auto"``: the kinds whose recorded form was measured faster than Python, i.e. the oleo
+    (when ``mu_c = 0``) and the airframe loads. The tyres stay in Python: without common-
+    subexpression elimination their recorded tree (about 160 k characters) runs 5× slower."""
+    if isinstance(symbolic, str):
+        if symbolic != "auto":
+            raise ValueError(f"symbolic = {symbolic!r}: allowed True, False, 'auto' or kinds")
+        friction = params is not None and params.mu_c != 0.0
+        return frozenset({"aero"} if friction else {"oleo", "aero"})
+    if symbolic is True:
+        return frozenset(SYMBOLIC_KINDS)
+    if symbolic is False or symbolic is None:
+        return frozenset()
+    kinds = frozenset(symbolic)
+    unknown = kinds - set(SYMBOLIC_KINDS)
+    if unknown:
+        raise ValueError(f"symbolic = {symbolic!r}: unknown kinds {sorted(unknown)}; "
+                         f"allowed True, False or a subset of {SYMBOLIC_KINDS}")  # fmt: skip
+    return kinds
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -70,13 +96,21 @@ class Pose:
 
 
 class _Steering:
-    """Steering schedule read by the nose joint's offset function: 0 before t_step, then θ."""
+    """Steering schedule read by the nose tyre: 0 before ``t_step``, then ``angle`` (reduced
+    sign). For recorded (symbolic) functions it also feeds Exudyn's symbolic variables."""
 
-    __slots__ = ("angle", "t_step")
+    __slots__ = ("angle", "symbolic", "t_step")
 
     def __init__(self) -> None:
         self.angle = 0.0
         self.t_step = 0.0
+        self.symbolic: Any = None
+
+    def set(self, angle: float, t_step: float) -> None:
+        self.angle, self.t_step = float(angle), float(t_step)
+        if self.symbolic is not None:
+            a = steer_to_exudyn(self.angle)
+            self.symbolic.set(math.cos(a), math.sin(a), self.t_step)
 
     def exudyn_angle(self, t: float) -> float:
         return steer_to_exudyn(self.angle) if t >= self.t_step else 0.0
@@ -89,11 +123,18 @@ class MultibodyModel:
     model's conventions.
     """
 
-    def __init__(self, params: AircraftParameters, pose: Pose) -> None:
+    def __init__(
+        self,
+        params: AircraftParameters,
+        pose: Pose,
+        symbolic: bool | str | Iterable[str] = False,
+    ) -> None:
         self.params = params
         self.mass: MassSplit = split_mass(params)
         self.laws = Laws(params)
         self.steering = _Steering()
+        self.symbolic = symbolic_kinds(symbolic, params)
+        self._recorded: list[Any] = []  # recorded functions must outlive the system
         self._build(pose)
 
     # ------------------------------------------------------------------------------------------
@@ -175,9 +216,7 @@ class MultibodyModel:
                     referenceLength=L,
                     stiffness=0.0,
                     damping=0.0,
-                    springForceUserFunction=_oleo_function(
-                        self.laws.gear(g), self._stroke_guard(g), p.K_st
-                    ),
+                    springForceUserFunction=self._user_function("oleo", g),
                 )
             )
 
@@ -192,9 +231,7 @@ class MultibodyModel:
                     stiffness=_ZERO6,
                     damping=_ZERO6,
                     useIntrinsicFormulation=False,
-                    springForceTorqueUserFunction=_tyre_function(
-                        self.laws.gear(g), R, self.steering if g == "n" else None
-                    ),
+                    springForceTorqueUserFunction=self._user_function("tyre", g),
                 )
             )
 
@@ -204,11 +241,36 @@ class MultibodyModel:
                 stiffness=_ZERO6,
                 damping=_ZERO6,
                 useIntrinsicFormulation=False,
-                springForceTorqueUserFunction=_aero_function(self.laws),
+                springForceTorqueUserFunction=self._user_function("aero", ""),
             )
         )
         self._add_sensors()
         mbs.Assemble()
+
+    def _user_function(self, kind: str, g: str) -> Any:
+        """Python user function, or its recorded (C++) counterpart when ``symbolic``."""
+        p = self.params
+        if kind not in self.symbolic:
+            if kind == "oleo":
+                return _oleo_function(self.laws.gear(g), self._stroke_guard(g), p.K_st)
+            if kind == "tyre":
+                steer = self.steering if g == "n" else None
+                return _tyre_function(self.laws.gear(g), tyre_radius(p, g), steer)
+            return _aero_function(self.laws)
+        from . import _symbolic
+
+        mbs = self._mbs
+        if self.steering.symbolic is None:
+            self.steering.symbolic = _symbolic.SteeringVariables(str(id(self)))
+        if kind == "oleo":
+            fn = _symbolic.oleo_function(mbs, self.laws.gear(g).constants, self._stroke_guard(g))
+        elif kind == "tyre":
+            steer = self.steering.symbolic if g == "n" else None
+            fn = _symbolic.tyre_function(mbs, self.laws.gear(g).constants, tyre_radius(p, g), steer)
+        else:
+            fn = _symbolic.aero_function(mbs, p)
+        self._recorded.append(fn)
+        return fn
 
     def _stroke_guard(self, g: str) -> float:
         """Stroke beyond which the oleo law is continued linearly (see ``_oleo_function``)."""

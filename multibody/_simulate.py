@@ -24,7 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -241,6 +241,7 @@ class _Runner:
         mbs.SetPreStepUserFunction(self._pre_step)
         self.steps = 0
         self.wall = 0.0
+        self.settle_time = 0.0
 
     # -- state handling ---------------------------------------------------------------------
     def set_initial(self, q: np.ndarray, qt: np.ndarray) -> None:
@@ -353,7 +354,7 @@ class _Runner:
     def settle(self, V: float, trim: TrimSettings) -> tuple[float, bool, str]:
         """Governor-held straight run at V from the reference pose; returns (thrust, ok, msg)."""
         p = self.model.params
-        self.model.steering.angle = 0.0
+        self.model.steering.set(0.0, 0.0)
         self.set_initial(self.q_ref, self.qt_ref * (V / self.pose_speed))
         Fx, _, Fz, _, _, _ = self.model.laws.airframe(V, 0.0, 0.0, 0.0, 0.0, 0.0)
         ff = -Fx + p.mu * (p.mass * p.g + Fz)
@@ -366,6 +367,7 @@ class _Runner:
         for k in range(trim.max_passes):
             ph.history.clear()
             ok, msg = self.solve(trim.duration)
+            self.settle_time += trim.duration
             if not ok:
                 return ph.thrust, False, f"settling at {V:g} m/s failed: {msg}"
             h = np.array(ph.history)
@@ -464,7 +466,12 @@ def recorded_timeseries(
 # ---------------------------------------------------------------------------------------------
 # Public entry points
 # ---------------------------------------------------------------------------------------------
-def build_model(params: AircraftParameters, test_point: TestPoint) -> MultibodyModel:
+def build_model(
+    params: AircraftParameters,
+    test_point: TestPoint,
+    *,
+    symbolic: bool | str | Iterable[str] = "auto",
+) -> MultibodyModel:
     """Assemble the Exudyn model in the hand static estimate of the straight run at ``V0``.
 
     Parameters
@@ -473,6 +480,10 @@ def build_model(params: AircraftParameters, test_point: TestPoint) -> MultibodyM
         The aircraft (``m_piston_n``, ``m_piston_m`` set the unsprung masses).
     test_point : TestPoint
         Its ``V0`` sets the reference pose; the steering schedule is stored on the model.
+    symbolic : bool, "auto" or iterable of {"oleo", "aero", "tyre"}
+        Which user functions are recorded as Exudyn symbolic (C++) expressions instead of
+        calling Python (same laws and trajectories, see ``multibody._symbolic``; the oleo needs
+        ``mu_c = 0``). ``"auto"`` (default): the oleo and airframe loads, the faster mix.
 
     Returns
     -------
@@ -483,9 +494,8 @@ def build_model(params: AircraftParameters, test_point: TestPoint) -> MultibodyM
         raise TypeError(f"params must be AircraftParameters, got {type(params).__name__}")
     if not isinstance(test_point, TestPoint):
         raise TypeError(f"test_point must be a TestPoint, got {type(test_point).__name__}")
-    model = MultibodyModel(params, hand_pose(None, params, test_point.V0))
-    model.steering.angle = test_point.steer_angle
-    model.steering.t_step = test_point.t_step
+    model = MultibodyModel(params, hand_pose(None, params, test_point.V0), symbolic=symbolic)
+    model.steering.set(test_point.steer_angle, test_point.t_step)
     return model
 
 
@@ -501,6 +511,7 @@ def simulate(
     early_stop: bool = True,
     settle_window: float = 50.0,
     settle_check_interval: float = 10.0,
+    symbolic: bool | str | Iterable[str] = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> TimeSeries:
     """Run one test point on the multibody model (see the module docstring for the phases).
@@ -514,8 +525,14 @@ def simulate(
         V0 (thrust trim), V_init (initial straight speed), steering angle and step time.
     t_end : float
         End time of the run [s] (t = 0 is the start of the run, after settling).
-    solver, trim, limits : optional
-        Integrator settings, trim settling and failure limits (defaults: the classes' defaults).
+    solver, trim : optional
+        Integrator settings and trim settling (defaults: the classes' defaults).
+    limits : SimulationLimits, optional
+        Failure thresholds, the reduced model's own class and defaults (lift-off, roll, stop).
+    symbolic : bool, "auto" or iterable of str
+        User functions recorded as C++ expressions (see :func:`build_model`).
+    check_interval : float
+        Period of the failure monitor [s].
     early_stop : bool
         Stop once the last ``settle_window`` seconds are steady or periodic
         (``reduced_model.settled``), checked every ``settle_check_interval`` seconds.
@@ -538,7 +555,7 @@ def simulate(
     trim = trim or TrimSettings()
     limits = limits or SimulationLimits()
     wall0 = time.perf_counter()
-    model = build_model(params, test_point)
+    model = build_model(params, test_point, symbolic=symbolic)
     runner = _Runner(
         model,
         test_point,
@@ -565,6 +582,7 @@ def simulate(
 
     thrust, ok, msg = runner.settle(test_point.V0, trim)
     meta["thrust"] = thrust
+    meta["symbolic"] = sorted(model.symbolic)
     if progress:
         progress(f"trimmed thrust {thrust:.6g} N at V0 = {test_point.V0:g} m/s")
     if ok and test_point.V_init != test_point.V0:
@@ -574,12 +592,13 @@ def simulate(
     q, qt = runner.current()
     runner.set_initial(runner.shift_horizontal(q), qt)
 
-    model.steering.angle, model.steering.t_step = steer, t_step
+    model.steering.set(steer, t_step)
     model.set_thrust(thrust)
     runner.phase = _Phase("run")
     ok, msg = runner.solve(t_end)
     ph = runner.phase
     meta["stopped_settled"] = ph.stopped_settled
+    meta["settle_time"] = runner.settle_time
     meta["total_wall_time"] = time.perf_counter() - wall0
     if not ok:
         status, message = RunStatus.SOLVER_FAILED, msg
