@@ -6,6 +6,8 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
+
 from reduced_model import AircraftParameters, GroundModel, TrimError
 
 __all__ = ["trim_table"]
@@ -26,7 +28,9 @@ def trim_table(params: AircraftParameters, speeds: Iterable[float]) -> list[dict
     rows: list[dict[str, Any]] = []
     for V in speeds:
         try:
-            tr = model.trim_straight(float(V))
+            # a Newton path through a non-physical region may overflow before TrimError
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                tr = model.trim_straight(float(V))
         except TrimError as exc:
             nan = math.nan
             rows.append(

@@ -25,6 +25,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
+
 from reduced_model import (
     AircraftParameters,
     ParameterError,
@@ -266,15 +268,27 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise UsageError(f"--t-end {args.t_end:g} must be later than --t-step {tp.t_step:g}")
     if args.sample >= args.t_end:
         raise UsageError(f"--sample {args.sample:g} must be shorter than --t-end {args.t_end:g}")
+    # Both trims (the thrust at V0, the initial state at V_init) must exist: checked here so a
+    # speed without a straight-run equilibrium is bad input, reported before the run.
+    from reduced_model import GroundModel, TrimError
+    from reduced_model.simulate import simulate_test_point
+
+    model = GroundModel(params)
+    for flag, speed in (("--v0", tp.V0), ("--v-init", tp.V_init)):
+        try:
+            # A Newton path through a non-physical region may overflow before TrimError says
+            # so; the error line is the message, not numpy's warning.
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                model.trim_straight(speed)
+        except TrimError as exc:
+            raise UsageError(f"{flag} {speed:g}: {exc}") from None
     out = _out_dir(args)
     assert out is not None  # simulate always has a default --out
-
-    from reduced_model.simulate import simulate_test_point
     from validation._io import write_json, write_timeseries_csv
 
     t0 = time.perf_counter()
     ts = simulate_test_point(
-        params,
+        model,
         tp,
         t_end=args.t_end,
         rtol=args.rtol,

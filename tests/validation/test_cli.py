@@ -141,6 +141,7 @@ def test_bad_files_in_every_command(cli, tmp_path):
         (("--v-init", "-5"), "must be > 0"),
         (("--v0", "inf"), "must be finite"),
         (("--v0", "250"), "'V0'"),
+        (("--v-init", "250"), "no straight-run trim"),  # lift exceeds the weight
         (("--t-end", "-1"), "must be > 0"),
         (("--t-end", "1", "--t-step", "2"), "must be later"),
         (("--t-step", "-1"), "t_step"),
