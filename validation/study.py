@@ -45,12 +45,15 @@ __all__ = [
     "DEFAULT_BRANCH_SETTINGS",
     "DEFAULT_CYCLE_SETTINGS",
     "STEERING_SHARE_THRESHOLD",
+    "Confirmation",
     "CycleFamily",
     "HopfMode",
     "Segment",
     "StagePoint",
     "StageReport",
     "SteeringStudy",
+    "confirm_cycle",
+    "confirm_equilibrium",
     "steering_problem",
     "steering_share",
     "steering_study",
@@ -874,4 +877,134 @@ def steering_study(
         stages=tuple(stages),
         branch=br,
         V_floor=float(V_floor),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Confirmation:
+    """A reduced-model time run that checks a stability claim of the study.
+
+    ``confirmed`` is true when the run completed and stayed near the object and (for an
+    equilibrium) came back toward it, or (for a cycle) reproduced its speed range. Values in SI
+    (``deviation_*`` in m/s of speed; ``V_range_*`` in m/s).
+    """
+
+    what: str
+    theta: float
+    confirmed: bool
+    message: str
+    run_status: str
+    t_end: float
+    deviation_initial: float = math.nan
+    deviation_max: float = math.nan
+    deviation_final: float = math.nan
+    V_range_run: tuple[float, float] = (math.nan, math.nan)
+    V_range_orbit: tuple[float, float] = (math.nan, math.nan)
+    wall_time: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def confirm_equilibrium(
+    study: SteeringStudy,
+    index: int,
+    perturbation: float = 0.01,
+    t_end: float = 200.0,
+    stay_factor: float = 5.0,
+    converge_factor: float = 0.5,
+) -> Confirmation:
+    """Start a time run near branch point ``index`` (held at its θ_l) and check that it stays.
+
+    The equilibrium state is perturbed by ``perturbation`` × V in ``u`` and by
+    ``perturbation`` × V × 0.1 in ``v``; the full 15-state model is integrated at the constant
+    steering angle of the point. Confirmed when the run completes, the speed never departs by
+    more than ``stay_factor`` × the initial deviation and ends within ``converge_factor`` × it.
+    A stable equilibrium passes; an unstable one departs (a saddle along its unstable
+    direction, an oscillatory instability by growing oscillations).
+    """
+    from reduced_model.simulate import simulate  # time runs only where asked for
+
+    if not 0 <= index < len(study):
+        raise IndexError(f"branch index {index} outside the study's {len(study)} points")
+    t0 = time.perf_counter()
+    theta = float(study.theta[index])
+    V_eq = float(study.V[index])
+    x = np.array(study.x[index])
+    x[0] += perturbation * V_eq
+    x[1] += 0.1 * perturbation * V_eq
+    model = GroundModel(study.params)
+    ts = simulate(model, x, t_end, steer=theta, sample_period=0.1)
+    dev = np.abs(ts.channel("V") - V_eq)
+    d0 = float(abs(math.hypot(x[0], x[1]) - V_eq))
+    dmax = float(dev.max())
+    dfin = float(dev[-1])
+    ok = ts.success and dmax <= stay_factor * d0 and dfin <= converge_factor * d0
+    msg = (
+        f"equilibrium at theta = {theta:.6g} rad, V = {V_eq:.6g} m/s: run {ts.status.label} at "
+        f"t = {ts.t[-1]:.4g} s; |V - V_eq| from {d0:.3g} (max {dmax:.3g}) to {dfin:.3g} m/s"
+    )
+    return Confirmation(
+        what="equilibrium",
+        theta=theta,
+        confirmed=bool(ok),
+        message=msg,
+        run_status=ts.status.label,
+        t_end=float(ts.t[-1]),
+        deviation_initial=d0,
+        deviation_max=dmax,
+        deviation_final=dfin,
+        V_range_run=(float(ts.channel("V").min()), float(ts.channel("V").max())),
+        wall_time=time.perf_counter() - t0,
+    )
+
+
+def confirm_cycle(
+    study: SteeringStudy,
+    family: CycleFamily,
+    k: int,
+    n_periods: float = 5.0,
+    rtol: float = 0.02,
+) -> Confirmation:
+    """Start a time run on orbit ``k`` of a cycle family and check that it keeps the orbit.
+
+    The run starts at the orbit's first collocation point at the orbit's θ_l and lasts
+    ``n_periods`` periods; the speed range over its last period must match the orbit's
+    ``[V_min, V_max]`` within ``rtol`` × (V_max − V_min) + 1e-3 m/s at both ends. A stable
+    cycle passes; an unstable one drifts away (to another attractor).
+    """
+    from reduced_model.simulate import simulate
+
+    if family.branch is None or not 0 <= k < len(family):
+        raise IndexError(f"orbit {k} not in the family of {len(family)} orbits")
+    t0 = time.perf_counter()
+    cb = family.branch
+    theta = float(family.theta[k])
+    T = float(family.period[k])
+    _, X = cb.orbit(k, 2)
+    model = GroundModel(study.params)
+    t_end = n_periods * T
+    ts = simulate(model, X[0], t_end, steer=theta, sample_period=min(0.05, T / 200.0))
+    last = ts.t >= ts.t[-1] - T
+    V = ts.channel("V")[last]
+    lo_o, hi_o = float(family.V_min[k]), float(family.V_max[k])
+    tol = rtol * (hi_o - lo_o) + 1e-3
+    lo_r, hi_r = float(V.min()), float(V.max())
+    ok = ts.success and abs(lo_r - lo_o) <= tol and abs(hi_r - hi_o) <= tol
+    msg = (
+        f"cycle {family.hopf_label}[{k}] at theta = {theta:.6g} rad, period {T:.4g} s: run "
+        f"{ts.status.label}; last-period V in [{lo_r:.4f}, {hi_r:.4f}] vs orbit "
+        f"[{lo_o:.4f}, {hi_o:.4f}] m/s (tolerance {tol:.3g})"
+    )
+    return Confirmation(
+        what="cycle",
+        theta=theta,
+        confirmed=bool(ok),
+        message=msg,
+        run_status=ts.status.label,
+        t_end=float(ts.t[-1]),
+        V_range_run=(lo_r, hi_r),
+        V_range_orbit=(lo_o, hi_o),
+        wall_time=time.perf_counter() - t0,
     )

@@ -1,0 +1,294 @@
+"""Figures of the one-parameter steering study in the style of [Y21] (Fig. 4 and Fig. 5).
+
+Fig. 4: the speed V of the steady turns against the steering angle θ_l at V0, stable parts
+solid, unstable parts dashed, special points labelled (LP1, HB1, ...), segments labelled
+(L1, L2, ...), limit cycles drawn as their V_min/V_max envelope, and the θ_l axis shaded by
+what a run can end in there: one stable steady turn, several, a stable limit cycle, or none.
+Fig. 5: ground tracks of the three kinds of final motion (fast large circle, slow small circle,
+periodic), from reduced-model time runs.
+
+matplotlib's object-oriented API with the Agg canvas only (no pyplot, no global state); every
+figure is written as PNG and SVG. Angles in degrees on the axes except θ_l (rad, as the paper).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from reduced_model import GroundModel, TestPoint, TimeSeries, classify
+from reduced_model.simulate import simulate, simulate_test_point
+from validation.study import SteeringStudy
+
+__all__ = [
+    "FinalMotion",
+    "final_motion_runs",
+    "plot_fig4",
+    "plot_fig5",
+    "stability_regions",
+]
+
+_REGION_COLOURS = {
+    "one stable turn": "#cfe8cf",
+    "several stable turns": "#bcd3f0",
+    "stable limit cycle": "#e4cdef",
+    "no stable turn": "#f4d6c6",
+}
+
+
+def _save(fig: Figure, path: Path) -> list[Path]:
+    """Write ``path`` with suffix .png and .svg; returns both paths."""
+    FigureCanvasAgg(fig)
+    out = []
+    for suffix in (".png", ".svg"):
+        p = path.with_suffix(suffix)
+        fig.savefig(p, dpi=130)
+        out.append(p)
+    return out
+
+
+def stability_regions(study: SteeringStudy) -> list[tuple[float, float, str]]:
+    """Intervals of θ_l labelled by what is stable there: ``(theta_lo, theta_hi, kind)``.
+
+    ``kind`` is ``"one stable turn"``, ``"several stable turns"``, ``"stable limit cycle"``
+    (no stable turn, but a stable orbit of a computed cycle family at that θ_l) or
+    ``"no stable turn"``. Each stable segment is monotone in θ_l (segments end at every fold),
+    so the number of stable turns at θ_l is the number of stable segments whose θ range holds
+    it. The intervals are contiguous: their ends are the θ ends of the segments (and of the
+    stable parts of the cycle families), and each is labelled by its midpoint.
+    """
+    if len(study) == 0:
+        return []
+    lo, hi = float(study.theta.min()), float(study.theta.max())
+    stable_ranges = [s.theta_range for s in study.segments if s.stable]
+    cycle_ranges = []
+    for fam in study.cycles:
+        if len(fam) and np.any(fam.stable):
+            th = fam.theta[fam.stable]
+            cycle_ranges.append((float(th.min()), float(th.max())))
+    cuts = {lo, hi}
+    for a, b in (*stable_ranges, *cycle_ranges):
+        cuts.update((min(max(a, lo), hi), min(max(b, lo), hi)))
+    edges = sorted(cuts)
+
+    def kind_at(t: float) -> str:
+        n = sum(a <= t <= b for a, b in stable_ranges)
+        if n >= 2:
+            return "several stable turns"
+        if n == 1:
+            return "one stable turn"
+        if any(a <= t <= b for a, b in cycle_ranges):
+            return "stable limit cycle"
+        return "no stable turn"
+
+    out: list[tuple[float, float, str]] = []
+    for a, b in itertools.pairwise(edges):
+        if b <= a:
+            continue
+        k = kind_at(0.5 * (a + b))
+        if out and out[-1][2] == k:
+            out[-1] = (out[-1][0], b, k)
+        else:
+            out.append((a, b, k))
+    return out
+
+
+def plot_fig4(
+    study: SteeringStudy,
+    path: str | Path,
+    theta_max: float | None = None,
+    log_theta: bool = False,
+) -> list[Path]:
+    """Fig. 4: V against θ_l at V0 with stability, special points, cycles and regions.
+
+    Parameters
+    ----------
+    study : SteeringStudy
+        The one-parameter study.
+    path : path-like
+        Output file (its suffix is replaced by .png and .svg).
+    theta_max : float, optional
+        Right end of the θ_l axis [rad] (default: the end of the branch).
+    log_theta : bool
+        Logarithmic θ_l axis (the folds of the spec's defaults sit at θ_l < 0.01 rad).
+
+    Returns
+    -------
+    list of Path
+        The PNG and SVG files.
+    """
+    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    if len(study) == 0:
+        ax.text(0.5, 0.5, "no branch: " + study.stage("trim").message, ha="center",
+                transform=ax.transAxes, wrap=True)  # fmt: skip
+        return _save(fig, Path(path))
+    th, V = study.theta, study.V
+    for lo, hi, kind in stability_regions(study):
+        ax.axvspan(lo, hi, color=_REGION_COLOURS[kind], alpha=0.6, lw=0, zorder=0)
+    for seg in study.segments:
+        sl = slice(seg.start, min(seg.stop + 1, len(study)))
+        ax.plot(th[sl], V[sl], "k-" if seg.stable else "k--", lw=1.6 if seg.stable else 1.1,
+                zorder=3)  # fmt: skip
+        j = (seg.start + seg.stop) // 2
+        ax.annotate(seg.label, (th[j], V[j]), textcoords="offset points", xytext=(6, 6),
+                    fontsize=9, color="0.2", zorder=5)  # fmt: skip
+    for fam in study.cycles:
+        if len(fam) == 0:
+            continue
+        for ys in (fam.V_min, fam.V_max):
+            ax.plot(fam.theta, ys, "-", color="#7b3294", lw=1.0, zorder=2)
+            ax.scatter(fam.theta[fam.stable], ys[fam.stable], s=6, color="#7b3294", zorder=2)
+            ax.scatter(fam.theta[~fam.stable], ys[~fam.stable], s=6, facecolors="none",
+                       edgecolors="#7b3294", zorder=2)  # fmt: skip
+    marker = {"LP": ("o", "#d7191c"), "HB": ("s", "#2c7bb6"), "BP": ("^", "#1a9641")}
+    for sp in study.special_points:
+        m, c = marker.get(sp.kind, ("x", "k"))
+        ax.plot(sp.theta, sp.V, m, color=c, ms=7, zorder=6, mfc=c if sp.converged else "none")
+        text = sp.label
+        if sp.kind == "HB":
+            text += f" ({sp.mode}, {'sub' if sp.criticality == 'subcritical' else 'super'})"
+        ax.annotate(text, (sp.theta, sp.V), textcoords="offset points", xytext=(7, -12),
+                    fontsize=9, color=c, zorder=7)  # fmt: skip
+    # legend entries for the conventions
+    ax.plot([], [], "k-", lw=1.6, label="stable steady turn")
+    ax.plot([], [], "k--", lw=1.1, label="unstable steady turn")
+    if any(len(f) for f in study.cycles):
+        ax.plot([], [], "-", color="#7b3294", label="limit cycle V min/max (• stable)")
+    for kind, colour in _REGION_COLOURS.items():
+        ax.fill_between([], [], color=colour, alpha=0.6, label=kind)
+    if log_theta:
+        ax.set_xscale("log")
+        ax.set_xlim(max(th[th > 0].min(), 1e-5), theta_max or th.max())
+    else:
+        ax.set_xlim(0.0, theta_max or th.max())
+    ax.set_ylim(0.0, 1.08 * max(study.V0, V.max()))
+    ax.set_xlabel("nose-wheel steering angle θ_l [rad]")
+    ax.set_ylabel("steering velocity V = √(u² + v²) [m/s]")
+    title = f"Steady turns at V0 = {study.V0:g} m/s (F_t = {study.thrust / 1e3:.3f} kN)"
+    bad = [s for s in study.stages if s.status in ("partial", "failed")]
+    if bad:
+        title += f"  [{bad[0].name}: {bad[0].status}]"
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    return _save(fig, Path(path))
+
+
+@dataclass(frozen=True)
+class FinalMotion:
+    """One Fig. 5 run: the kind of final motion it illustrates, how it started, its result.
+
+    ``test_point`` is the straight-run-and-step manoeuvre, or ``None`` for a run started on a
+    computed orbit (``start`` says which); ``theta`` is the steering angle held [rad].
+    """
+
+    kind: str
+    theta: float
+    start: str
+    test_point: TestPoint | None
+    run: TimeSeries
+    outcome_kind: str
+    outcome_message: str
+    turn_radius: float
+
+
+def final_motion_runs(
+    study: SteeringStudy, t_end: float = 800.0, t_step: float = 2.0
+) -> list[FinalMotion]:
+    """Reduced-model runs for Fig. 5: one per kind of final motion the study predicts.
+
+    * ``fast large circle``: the fastest stable segment; straight run at V0, steering step to
+      the middle of its θ range.
+    * ``slow small circle``: the slowest stable segment (if different); straight run at the
+      segment's top speed, step to the middle of its θ range.
+    * ``periodic``: the middle stable orbit of the first cycle family, run from a point of that
+      orbit at its θ_l (a steering step from a straight run at that speed lifts the inner main
+      wheel during the transient with the spec's defaults).
+
+    A straight run at a speed near the target keeps the step small enough for the tyres to
+    stay on the ground (a large step at 77 m/s lifts the inner main wheel). The fast run steers
+    to 40 % of the fast segment's θ range: nearer its fold the turn converges very slowly (a
+    real eigenvalue tends to 0 there). Kinds the study does not have are left out.
+    """
+    stable = [s for s in study.segments if s.stable]
+    runs: list[FinalMotion] = []
+    picks: list[tuple[str, float, float]] = []
+    if stable:
+        fast = max(stable, key=lambda s: s.V_range[1])
+        th_fast = fast.theta_range[0] + 0.4 * (fast.theta_range[1] - fast.theta_range[0])
+        picks.append(("fast large circle", th_fast, study.V0))
+        slow = min(stable, key=lambda s: s.V_range[1])
+        if slow is not fast:
+            th_mid = 0.5 * (slow.theta_range[0] + slow.theta_range[1])
+            j = slow.start + int(np.argmin(np.abs(study.theta[slow.start : slow.stop] - th_mid)))
+            picks.append(("slow small circle", float(study.theta[j]), float(study.V[j]) * 1.05))
+    window = min(60.0, 0.3 * t_end)
+    for kind, theta, V_init in picks:
+        tp = TestPoint(V0=study.V0, V_init=V_init, steer_angle=theta, t_step=t_step)
+        ts = simulate_test_point(study.params, tp, t_end=t_end, sample_period=0.1)
+        oc = classify(ts, window=window)
+        start = f"straight run at {V_init:.3g} m/s, step to {theta:.4g} rad at {t_step:g} s"
+        runs.append(
+            FinalMotion(kind, theta, start, tp, ts, str(oc.kind), oc.message, oc.turn_radius)
+        )
+    for fam in study.cycles:
+        idx = np.flatnonzero(fam.stable)
+        if idx.size == 0 or fam.branch is None:
+            continue
+        k = int(idx[idx.size // 2])
+        theta = float(fam.theta[k])
+        _, X = fam.branch.orbit(k, 2)
+        ts = simulate(GroundModel(study.params), X[0], t_end, steer=theta, sample_period=0.1)
+        oc = classify(ts, window=max(window, 5.0 * float(fam.period[k])))
+        start = f"on orbit {k} of the {fam.hopf_label} family (period {fam.period[k]:.3g} s)"
+        runs.append(
+            FinalMotion("periodic", theta, start, None, ts, str(oc.kind), oc.message,
+                        oc.turn_radius)
+        )  # fmt: skip
+        break
+    return runs
+
+
+def plot_fig5(runs: Sequence[FinalMotion], path: str | Path) -> list[Path]:
+    """Fig. 5: ground tracks of the final motions, one panel per run (equal axes).
+
+    Each panel shows the track X–Y (Y to the right, drawn downward as seen from above; the last
+    100 s bold), the start (dot) and the end (square), with the kind, the start and the
+    classified final motion.
+    """
+    n = max(len(runs), 1)
+    fig = Figure(figsize=(4.2 * n, 4.6), layout="constrained")
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for ax, fm in zip(axes, runs, strict=False):
+        ts = fm.run
+        # the whole track faint, the final 100 s (the settled motion) bold
+        late = ts.t >= ts.t[-1] - 100.0
+        ax.plot(ts.X, ts.Y, lw=0.7, color="#9ecae1")
+        ax.plot(ts.X[late], ts.Y[late], lw=1.4, color="#08519c")
+        ax.plot(ts.X[0], ts.Y[0], "o", color="k", ms=5)
+        ax.plot(ts.X[-1], ts.Y[-1], "s", color="#d7191c", ms=5)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.invert_yaxis()
+        ax.grid(True, lw=0.4, alpha=0.5)
+        ax.set_xlabel("X [m]")
+        ax.set_ylabel("Y [m]")
+        how = (
+            f"V_init = {fm.test_point.V_init:.3g} m/s, step at {fm.test_point.t_step:g} s"
+            if fm.test_point is not None
+            else "started on the computed orbit"
+        )
+        ax.set_title(
+            f"{fm.kind}: θ_l = {fm.theta:.4g} rad\n{how}\n"
+            f"final: {fm.outcome_kind}, V = {ts.final('V'):.3g} m/s, R ≈ {fm.turn_radius:.3g} m",
+            fontsize=8,
+        )
+    if not runs:
+        axes[0].text(0.5, 0.5, "no stable final motion", ha="center", transform=axes[0].transAxes)
+    return _save(fig, Path(path))
