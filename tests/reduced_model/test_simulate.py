@@ -163,7 +163,7 @@ def test_large_steering_step_lifts_the_inner_wheel(model60):
     out = classify(ts)
     assert out.kind is OutcomeKind.FAILED and out.status is RunStatus.LIFTOFF
     # without the lift-off test the same run rolls beyond the roll limit or stops
-    ts2 = simulate_test_point(model60, tp, t_end=400.0, limits=SimulationLimits(liftoff_time=1e3))
+    ts2 = simulate_test_point(model60, tp, t_end=60.0, limits=SimulationLimits(liftoff_time=1e3))
     assert ts2.status in (RunStatus.ROLLOVER, RunStatus.STOPPED)
 
 

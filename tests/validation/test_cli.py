@@ -222,6 +222,9 @@ def test_simulate_short_run_writes_files(tmp_path):
     args = ("simulate", "--t-end", "5", "--steer", "0.005", "--t-step", "1", "--out", str(out))
     proc = run(*args, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    progress = proc.stderr.splitlines()
+    assert progress and all(ln.startswith("uavbif simulate: t = ") for ln in progress)
+    assert progress[-1].split("t =")[1].split("/")[0].strip() == "5.0"  # the last piece
     for name in ("timeseries.csv", "summary.json", "track.png", "history.png"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "track.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
