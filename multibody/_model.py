@@ -27,7 +27,7 @@ Nothing in here holds a parameter value: all numbers come from :class:`AircraftP
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -252,7 +252,9 @@ class MultibodyModel:
         p = self.params
         if kind not in self.symbolic:
             if kind == "oleo":
-                return _oleo_function(self.laws.gear(g), self._stroke_guard(g), p.K_st)
+                law = self.laws.gear(g)
+                horizontal = self._horizontal_tyre_force(g) if law.has_friction else None
+                return _oleo_function(law, self._stroke_guard(g), p.K_st, horizontal)
             if kind == "tyre":
                 steer = self.steering if g == "n" else None
                 return _tyre_function(self.laws.gear(g), tyre_radius(p, g), steer)
@@ -271,6 +273,23 @@ class MultibodyModel:
             fn = _symbolic.aero_function(mbs, p)
         self._recorded.append(fn)
         return fn
+
+    def _horizontal_tyre_force(self, g: str) -> Any:
+        """F_h(mbs) of gear g for the bearing friction (used only when mu_c > 0).
+
+        The tyre force component perpendicular to the strut (the piston's x-y plane, where the
+        bearings take it), smoothed like the reduced model's |f| (sqrt(f² + F_e²) - F_e with
+        F_e = k_z eps_z). It is read from the tyre connector in the current Newton state.
+        """
+        force_local = exu.OutputVariableType.ForceLocal
+        Fe = self.laws.gear(g).constants.k_z * self.params.eps_z
+        tyres = self._tyres
+
+        def horizontal(mbs: Any) -> float:
+            f = mbs.GetObjectOutput(tyres[g], force_local)
+            return math.sqrt(f[0] * f[0] + f[1] * f[1] + Fe * Fe) - Fe
+
+        return horizontal
 
     def _stroke_guard(self, g: str) -> float:
         """Stroke beyond which the oleo law is continued linearly (see ``_oleo_function``)."""
@@ -344,22 +363,27 @@ class MultibodyModel:
         self._mbs.SetLoadParameter(self._thrust, "loadVector", [float(thrust), 0.0, 0.0])
 
 
-def _oleo_function(law: GearLaws, guard: float, stiffness: float) -> Any:
+def _oleo_function(
+    law: GearLaws, guard: float, stiffness: float, horizontal: Callable[[Any], float] | None
+) -> Any:
     """Spring-damper user function: the oleo law at s = -ΔL, ṡ = -ΔL̇, returned as a tension.
 
     Beyond ``guard`` (between s_max and the gas-column length, where the polytropic law is
     singular) the force is continued linearly with the end-stop stiffness. Only Newton trial
-    iterates get there: the stop penalty keeps physical states below s_max.
+    iterates get there: the stop penalty keeps physical states below s_max. ``horizontal``
+    gives the horizontal tyre force loading the bearings (None when mu_c = 0).
     """
     oleo = law.oleo
     f_guard = oleo(guard, 0.0, 0.0)
 
     def springForce(mbs: Any, t: float, itemNumber: int, deltaL: float, deltaL_t: float,
                     stiffness_: float, damping: float, force: float) -> float:  # fmt: skip
-        s = -deltaL
+        s, sdot = -deltaL, -deltaL_t
+        F_h = 0.0 if horizontal is None else horizontal(mbs)
         if s > guard:
-            return -(f_guard + stiffness * (s - guard) + (oleo(guard, -deltaL_t, 0.0) - f_guard))
-        return -oleo(s, -deltaL_t, 0.0)
+            damp = oleo(guard, sdot, F_h) - f_guard
+            return -(f_guard + stiffness * (s - guard) + damp)
+        return -oleo(s, sdot, F_h)
 
     return springForce
 

@@ -123,3 +123,34 @@ def test_limits_are_the_reduced_models(params):
     )
     assert ts.status in (RunStatus.STOPPED, RunStatus.ROLLOVER, RunStatus.COMPLETED)
     assert np.max(np.abs(ts.beta)) > 0.5  # the sideslip grows far beyond the tyre peak
+
+
+def test_bearing_friction_reads_the_tyre_force():
+    # mu_c > 0: the oleo user function adds mu_c F_h (2 l_a + l_b)/l_b tanh(sdot/eps_s) with F_h
+    # the tyre force across the strut, read from the tyre connector of the same gear.
+    from multibody import build_model
+    from multibody._model import _oleo_function
+    from reduced_model import laws as L
+
+    p = default_parameters().replace(mu_c=0.1)
+    model = build_model(p, TestPoint(30.0, 30.0, 0.2), symbolic=False)
+    mbs = model._mbs
+    g = "ml"
+    law = model.laws.gear(g)
+    guard = model._stroke_guard(g)
+    with_friction = _oleo_function(law, guard, p.K_st, model._horizontal_tyre_force(g))
+    f = mbs.GetObjectOutput(model._tyres[g], exu_output().ForceLocal)
+    Fe = law.constants.k_z * p.eps_z
+    F_h = math.sqrt(f[0] ** 2 + f[1] ** 2 + Fe**2) - Fe
+    for s, sdot in ((0.12, 0.01), (0.14, -0.002), (0.05, 0.3)):
+        got = -with_friction(mbs, 0.0, 0, -s, -sdot, 0.0, 0.0, 0.0)
+        want = L.oleo_force(s, sdot, F_h, law.constants)
+        assert got == pytest.approx(want, rel=1e-12)
+        friction = L.strut_friction_force(s, sdot, F_h, law.constants)
+        assert got - L.oleo_force(s, sdot, 0.0, law.constants) == pytest.approx(friction, rel=1e-9)
+
+
+def exu_output():
+    import exudyn
+
+    return exudyn.OutputVariableType
