@@ -722,3 +722,19 @@ def test_field_raising_outside_its_domain_is_a_failed_step() -> None:
     br = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=Settings(ds=0.05, ds_min=1e-4))
     assert br.status is Status.NEWTON_FAILED and len(br) >= 3
     assert np.all(br.amplitude < 0.5)
+
+
+def test_start_from_a_perturbed_hopf_point() -> None:
+    """An inaccurate HB point (state and free parameter off by 1e-3) gives the same branch."""
+    prob = brusselator(1.0, 2.0)
+    exact = hopf_point(prob, [1.0, 2.0], [1.0, 2.0])
+    rough = SpecialPoint(
+        "HB", 0, [1.001, 1.999], [1.0, 2.001], True, data={"omega": 1.001, "q": exact.data["q"]}
+    )
+    st = Settings(ds=0.01, ds_max=0.1)
+    runs = [continue_cycles(prob, hb, "B", (1.0, 2.5), settings=st) for hb in (exact, rough)]
+    for br in runs:
+        assert br.status is Status.REACHED_BOUND and br.p[-1, 1] == 2.5
+        assert_cycle_branch_consistent(br, prob)
+    assert abs(runs[0].period[-1] - runs[1].period[-1]) < 1e-9
+    assert np.allclose(runs[0].peak_to_peak[-1], runs[1].peak_to_peak[-1], atol=1e-9)
