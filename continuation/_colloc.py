@@ -33,6 +33,7 @@ def _gauss_points(ncol: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (z + 1.0), 0.5 * w
 
 
+@lru_cache(maxsize=8)
 def _basis(ncol: int) -> np.ndarray:
     """Monomial coefficients ``C[a, l]`` of the Lagrange polynomials on equidistant nodes.
 
@@ -41,7 +42,9 @@ def _basis(ncol: int) -> np.ndarray:
     """
     nodes = np.arange(ncol + 1) / ncol
     V = np.vander(nodes, ncol + 1, increasing=True)  # V[l, a] = z_l**a
-    return np.linalg.inv(V)  # V @ C = I  ->  sum_a z_l^a C[a, m] = delta_lm
+    C = np.linalg.inv(V)  # V @ C = I  ->  sum_a z_l^a C[a, m] = delta_lm
+    C.setflags(write=False)  # cached: shared by every caller
+    return C
 
 
 def lagrange_values(ncol: int, z: np.ndarray, derivative: int = 0) -> np.ndarray:
