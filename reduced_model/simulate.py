@@ -260,7 +260,7 @@ def simulate(
     limits : SimulationLimits, optional
         Lift-off, rollover, stop and divergence thresholds.
     stop_when_settled : bool
-        End the run (status COMPLETED, ``metadata["settled_early"] = True``) as soon as the last
+        End the run (status COMPLETED, ``metadata["stopped_settled"] = True``) as soon as the last
         ``settle_window`` seconds after the last steering change are steady or periodic
         (:func:`~reduced_model.timeseries.settled`).
     settle_window : float
@@ -278,7 +278,11 @@ def simulate(
         ``source="reduced"``. Status COMPLETED, or: SOLVER_FAILED (integrator failure or an
         exception in the model, with its message), DIVERGED (non-finite state or
         ``V > speed_limit``), LIFTOFF, ROLLOVER, STOPPED; the samples run up to the failure.
-        Work counters: ``nfev``, ``njev``, ``nlu``, ``wall_time`` [s].
+        Work counters: ``nfev``, ``njev``, ``nlu``, ``wall_time`` [s]. Metadata (plain data,
+        same keys as the multibody model where they overlap): ``params`` (the parameter set as
+        a dict), ``steer`` (the steering spec), ``method``, ``rtol``, ``atol``, ``t_start``,
+        ``t_end``, ``stopped_settled``, ``limits``, plus ``metadata`` (``simulate_test_point``
+        adds ``test_point`` and ``label``).
     """
     wall0 = time.perf_counter()
     bound = _bind(model)
@@ -323,7 +327,7 @@ def simulate(
     states: list[np.ndarray] = [x0[:, None]] if grid[0] == t_start else []
     work = {"nfev": 0, "njev": 0, "nlu": 0}
     status, message = RunStatus.COMPLETED, ""
-    settled_early = False
+    stopped_settled = False
     t_last_change = max([t_start, *[b for b in breaks if b < t_end]])
     off_since = np.full(3, math.nan)  # when each tyre (n, ml, mr) last left the ground
     t_a, x_a = t_start, x0
@@ -374,7 +378,7 @@ def simulate(
                 {},
             )
             if len(recent) > 2 and settled(recent, settle_window, **dict(settle_options or {})):
-                settled_early = True
+                stopped_settled = True
                 message = (
                     f"ended early at t = {t_b:.6g} s: steady or periodic over the last "
                     f"{settle_window:g} s"
@@ -384,14 +388,14 @@ def simulate(
     work_out: dict[str, float] = {k: float(v) for k, v in work.items()}
     work_out["wall_time"] = time.perf_counter() - wall0
     meta: dict[str, Any] = {
-        "parameters": bound.params.to_dict(),
+        "params": bound.params.to_dict(),
         "steer": steer_desc,
         "method": method,
         "rtol": rtol,
         "atol": float(np.max(atol)),
         "t_start": t_start,
         "t_end": t_end,
-        "settled_early": settled_early,
+        "stopped_settled": stopped_settled,
         "limits": {
             "liftoff_load": limits.liftoff_load,
             "liftoff_time": limits.liftoff_time,

@@ -46,6 +46,7 @@ allowed, but only the names above carry a documented meaning.
 
 from __future__ import annotations
 
+import copy
 import enum
 import itertools
 import math
@@ -213,7 +214,8 @@ class TimeSeries:
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "channels", MappingProxyType(chans))
         object.__setattr__(self, "message", self.message or self.status.message)
-        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+        # A private deep copy: the caller's (possibly nested) dicts cannot change the record.
+        object.__setattr__(self, "metadata", MappingProxyType(copy.deepcopy(dict(self.metadata))))
         object.__setattr__(self, "work", MappingProxyType(dict(self.work)))
 
     def __getattr__(self, name: str) -> np.ndarray:

@@ -66,7 +66,7 @@ def test_straight_run_stays_straight():
     )
     for c in CHANNELS:
         assert np.all(np.isfinite(ts.channel(c))), c
-    assert ts.metadata["parameters"]["V0"] == V0 and ts.work["nfev"] > 0
+    assert ts.metadata["params"]["V0"] == V0 and ts.work["nfev"] > 0
 
 
 def test_steady_turn_matches_newton_equilibrium(model60):
@@ -119,7 +119,7 @@ def test_stop_when_settled_ends_early_on_the_same_turn(model60):
     short = simulate_test_point(
         model60, tp, t_end=2000.0, sample_period=0.25, stop_when_settled=True, settle_window=50.0
     )
-    assert short.status is RunStatus.COMPLETED and short.metadata["settled_early"]
+    assert short.status is RunStatus.COMPLETED and short.metadata["stopped_settled"]
     assert short.t[-1] < full.t[-1]
     # it stopped only once steady to 1e-5 (the classifier's tolerance) over 50 s
     assert short.V[-1] == pytest.approx(full.V[-1], rel=1e-4)

@@ -81,6 +81,10 @@ def test_window_and_dict_round_trip():
     for c in CHANNELS:
         np.testing.assert_array_equal(back.channel(c), ts.channel(c))
     assert back.status is RunStatus.COMPLETED and back.metadata["case"] == "synthetic"
+    meta = {"test_point": {"V0": 77.0}}
+    ts2 = TimeSeries(t=t, channels=ts.channels, metadata=meta)
+    meta["test_point"]["V0"] = 1.0  # the record holds its own copy
+    assert ts2.metadata["test_point"]["V0"] == 77.0
 
 
 def test_status_messages():
