@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from reduced_model import ParameterError
 from reduced_model.timeseries import (
@@ -276,3 +278,21 @@ def test_outcome_is_immutable():
         out.kind = OutcomeKind.FAILED  # type: ignore[misc]
     with pytest.raises(TypeError):
         out.mean["V"] = 2.0  # type: ignore[index]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    period=st.floats(2.0, 25.0),
+    amplitude=st.floats(0.05, 5.0),
+    offset=st.floats(5.0, 100.0),
+    phase=st.floats(0.0, 2 * math.pi),
+)
+def test_any_sinusoid_is_periodic_with_its_period(period, amplitude, offset, phase):
+    t = np.arange(0.0, 6.0 * period + 10.0, period / 40.0)
+    V = offset + amplitude * np.sin(2 * np.pi * t / period + phase)
+    window = 4.5 * period  # room for the 4 maxima and minima of 3 cycles
+    out = classify(make_ts(t, V=V, beta=np.zeros_like(t) + 0.01), window=window)
+    assert out.kind is OutcomeKind.PERIODIC, out.message
+    assert out.period == pytest.approx(period, rel=1e-4)
+    assert out.maximum["V"] == pytest.approx(offset + amplitude, abs=1e-3 * amplitude)
+    assert out.minimum["V"] == pytest.approx(offset - amplitude, abs=1e-3 * amplitude)
