@@ -501,14 +501,18 @@ class SteeringStudy:
 
     # -- export -----------------------------------------------------------------------------
     def to_rows(self) -> list[dict[str, Any]]:
-        """One plain row per branch point: θ, V, β [deg], r, every state, stable, n_unstable."""
+        """One plain row per branch point: steering angle, V, β, then every state, stability.
+
+        Keys: ``steer_angle`` [rad], ``V`` [m/s], ``beta_deg`` [deg], the 12 states by name
+        (``REDUCED_STATES``; ``r`` is the yaw rate [rad/s], ``theta`` the *pitch* angle [rad]),
+        ``stable`` and ``n_unstable``.
+        """
         rows = []
         for i in range(len(self)):
             row: dict[str, Any] = {
-                "theta": float(self.theta[i]),
+                "steer_angle": float(self.theta[i]),
                 "V": float(self.V[i]),
                 "beta_deg": math.degrees(float(self.beta[i])),
-                "r": float(self.r[i]),
             }
             row.update(zip(REDUCED_STATES, self.x[i].tolist(), strict=True))
             row["stable"] = bool(self.stable[i])
