@@ -33,7 +33,7 @@ from reduced_model import (
     default_parameter_path,
     load_parameters,
 )
-from reduced_model.timeseries import TestPoint, classify
+from reduced_model.timeseries import TestPoint, TimeSeries, classify
 
 DEFAULT_STEER = 0.005
 """Default steering step of ``simulate`` [rad]. With the shipped parameter set the fast steady
@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser(
         "simulate",
-        help="time-domain run of the reduced model: straight run, then a steering step",
+        help="time-domain run (reduced and/or multibody model): straight run, then a steering step",
         description="Straight run at V_init with the constant thrust trimmed at V0, then a "
         "steering step to --steer at --t-step; writes timeseries.csv, summary.json, "
         "track.png (ground track) and history.png (V, beta, r against time).",
@@ -174,6 +174,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--stop-when-settled",
         action="store_true",
         help="end the run early once it has been steady or periodic for --window s",
+    )
+    sim.add_argument(
+        "--model",
+        choices=("reduced", "multibody", "both"),
+        default="reduced",
+        help="which model runs (default: reduced); the multibody (Exudyn) run writes "
+        "timeseries_multibody.csv and summary_multibody.json, and 'both' overlays the plots",
     )
     sim.add_argument("--no-plots", action="store_true", help="write the CSV and JSON only")
     sim.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -284,47 +291,81 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise UsageError(f"{flag} {speed:g}: {exc}") from None
     out = _out_dir(args)
     assert out is not None  # simulate always has a default --out
+
+    runs = []
+    if args.model in ("reduced", "both"):
+        t0 = time.perf_counter()
+        ts = simulate_test_point(
+            model,
+            tp,
+            t_end=args.t_end,
+            rtol=args.rtol,
+            sample_period=args.sample,
+            stop_when_settled=args.stop_when_settled,
+            settle_window=args.window,
+            progress=None if args.quiet else _Progress("simulate"),
+        )
+        runs.append((ts, time.perf_counter() - t0))
+    if args.model in ("multibody", "both"):
+        from multibody import simulate as simulate_multibody
+
+        def say(text: str) -> None:
+            print(f"uavbif simulate: multibody: {text}", file=sys.stderr, flush=True)
+
+        t0 = time.perf_counter()
+        ts = simulate_multibody(
+            params,
+            tp,
+            args.t_end,
+            early_stop=args.stop_when_settled,
+            settle_window=args.window,
+            progress=None if args.quiet else say,
+        )
+        runs.append((ts, time.perf_counter() - t0))
+
+    files = []
+    for ts, wall in runs:
+        files += _write_run(ts, wall, out, path, tp, args)
+    if not args.no_plots:
+        from validation.plots import plot_history, plot_track
+
+        series = [ts for ts, _ in runs]
+        files.append(plot_track(series, out / "track.png"))
+        files.append(plot_history(series, out / "history.png"))
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def _write_run(
+    ts: TimeSeries, wall: float, out: Path, path: Path, tp: TestPoint, args: argparse.Namespace
+) -> list[Path]:
+    """CSV and JSON summary of one run (suffix ``_multibody`` for the multibody model)."""
     from validation._io import write_json, write_timeseries_csv
 
-    t0 = time.perf_counter()
-    ts = simulate_test_point(
-        model,
-        tp,
-        t_end=args.t_end,
-        rtol=args.rtol,
-        sample_period=args.sample,
-        stop_when_settled=args.stop_when_settled,
-        settle_window=args.window,
-        progress=None if args.quiet else _Progress("simulate"),
-    )
-    wall = time.perf_counter() - t0
+    suffix = "" if ts.source == "reduced" else f"_{ts.source}"
     outcome = classify(ts, window=min(args.window, max(ts.duration, 1e-9)))
-    files = [write_timeseries_csv(ts, out / "timeseries.csv")]
+    files = [write_timeseries_csv(ts, out / f"timeseries{suffix}.csv")]
     summary: dict[str, Any] = {
+        "model": ts.source,
         "parameters_file": str(path),
         "test_point": tp.to_dict(),
         "t_end": args.t_end,
         "status": ts.status.label,
         "message": ts.message,
-        "t_last": float(ts.t[-1]),
+        "t_last": float(ts.t[-1]) if len(ts) else None,
         "classification": outcome.to_dict(),
         "work": dict(ts.work),
         "wall_time_s": wall,
-        "final": {name: ts.final(name) for name in ("V", "beta", "r", "X", "Y", "psi")},
+        "final": {n: ts.final(n) for n in ("V", "beta", "r", "X", "Y", "psi")} if len(ts) else {},
     }
-    files.append(write_json(summary, out / "summary.json"))
-    if not args.no_plots:
-        from validation.plots import plot_history, plot_track
-
-        files.append(plot_track(ts, out / "track.png"))
-        files.append(plot_history(ts, out / "history.png"))
-    print(f"run: {ts.status.label} at t = {ts.t[-1]:.6g} s ({wall:.1f} s wall): {ts.message}")
-    print(f"classification: {outcome.kind}: {outcome.message}")
+    files.append(write_json(summary, out / f"summary{suffix}.json"))
+    t_last = f"{ts.t[-1]:.6g}" if len(ts) else "-"
+    print(f"{ts.source} run: {ts.status.label} at t = {t_last} s ({wall:.1f} s wall): {ts.message}")
+    print(f"{ts.source} classification: {outcome.kind}: {outcome.message}")
     if math.isfinite(outcome.turn_radius):
-        print(f"turn radius: {outcome.turn_radius:.6g} m")
-    for f in files:
-        print(f"wrote {f}")
-    return 0
+        print(f"{ts.source} turn radius: {outcome.turn_radius:.6g} m")
+    return files
 
 
 def _cmd_params_show(args: argparse.Namespace) -> int:

@@ -18,16 +18,23 @@ from reduced_model.timeseries import TimeSeries
 __all__ = ["plot_history", "plot_track"]
 
 
-def _title(ts: TimeSeries) -> str:
+def _label(ts: TimeSeries) -> str:
+    label = ts.metadata.get("label")
+    return f"{ts.source} {label}" if label else ts.source
+
+
+def _title(runs: Sequence[TimeSeries]) -> str:
+    ts = runs[0]
     tp = ts.metadata.get("test_point")
-    head = f"{ts.source} model"
+    head = " + ".join(dict.fromkeys(r.source for r in runs)) + " model"
     if isinstance(tp, dict):
         head += (
             f": V0 = {tp['V0']:g} m/s, V_init = {tp['V_init']:g} m/s, "
             f"θ_l = {tp['steer_angle']:g} rad at t = {tp['t_step']:g} s"
         )
-    if not ts.success:
-        head += f"  [{ts.status.label}]"
+    failed = [f"{r.source}: {r.status.label}" for r in runs if not r.success]
+    if failed:
+        head += "  [" + ", ".join(failed) + "]"
     return head
 
 
@@ -59,8 +66,7 @@ def plot_track(ts: TimeSeries | Sequence[TimeSeries], path: str | Path) -> Path:
     fig = Figure(figsize=(6.4, 6.0), layout="constrained")
     ax = fig.add_subplot()
     for k, run in enumerate(runs):
-        label = run.metadata.get("label") or run.source
-        (line,) = ax.plot(run.X, run.Y, lw=1.2, label=str(label))
+        (line,) = ax.plot(run.X, run.Y, lw=1.2, label=_label(run))
         ax.plot(
             run.X[0], run.Y[0], "o", color=line.get_color(), ms=7, label="start" if k == 0 else None
         )
@@ -73,7 +79,7 @@ def plot_track(ts: TimeSeries | Sequence[TimeSeries], path: str | Path) -> Path:
     ax.set_ylabel("Y [m] (to the right)")
     ax.grid(True, lw=0.4, alpha=0.6)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(_title(runs[0]), fontsize=9)
+    ax.set_title(_title(runs), fontsize=9)
     return _save(fig, Path(path))
 
 
@@ -101,14 +107,13 @@ def plot_history(ts: TimeSeries | Sequence[TimeSeries], path: str | Path) -> Pat
         ("r", np.rad2deg(1.0), "r [deg/s]"),
     )
     for run in runs:
-        label = str(run.metadata.get("label") or run.source)
         for ax, (name, scale, _) in zip(axes, rows, strict=True):
-            ax.plot(run.t, scale * run.channel(name), lw=1.0, label=label)
+            ax.plot(run.t, scale * run.channel(name), lw=1.0, label=_label(run))
     for ax, (_, _, ylabel) in zip(axes, rows, strict=True):
         ax.set_ylabel(ylabel)
         ax.grid(True, lw=0.4, alpha=0.6)
     axes[-1].set_xlabel("t [s]")
     if len(runs) > 1:
         axes[0].legend(loc="best", fontsize=8)
-    axes[0].set_title(_title(runs[0]), fontsize=9)
+    axes[0].set_title(_title(runs), fontsize=9)
     return _save(fig, Path(path))

@@ -257,9 +257,27 @@ def test_simulate_failed_run_is_written_with_status(cli, tmp_path):
         "simulate", "--steer", "0.1", "--t-end", "30", "--quiet", "--no-plots", "--out", str(out)
     )
     assert proc.returncode == 0 and proc.stderr == ""
-    assert proc.stdout.startswith("run: liftoff at t = ")
+    assert proc.stdout.startswith("reduced run: liftoff at t = ")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "liftoff" and "right main" in summary["message"]
     assert summary["classification"]["kind"] == "failed"
     assert summary["t_last"] < 30.0
     assert (out / "timeseries.csv").exists() and not (out / "track.png").exists()
+
+
+def test_simulate_both_models_overlay(cli, tmp_path):
+    out = tmp_path / "both"
+    proc = cli("simulate", "--model", "both", "--t-end", "5", "--t-step", "1", "--quiet",
+               "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # --quiet
+    red = json.loads((out / "summary.json").read_text())
+    mb = json.loads((out / "summary_multibody.json").read_text())
+    assert (red["model"], mb["model"]) == ("reduced", "multibody")
+    assert red["status"] == mb["status"] == "completed"
+    for name in ("timeseries_multibody.csv", "track.png", "history.png"):
+        assert (out / name).stat().st_size > 0
+    # Two independent models of the same aircraft: 4 s after a 0.005 rad step the speeds agree
+    # to 1e-3 (the multibody tests bound the steady-state differences more tightly).
+    assert mb["final"]["V"] == pytest.approx(red["final"]["V"], rel=1e-3)
+    assert "reduced run: completed" in proc.stdout and "multibody run: completed" in proc.stdout
