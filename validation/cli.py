@@ -155,13 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_float,
         default=0.05,
         metavar="S",
-        help="output sample period (default: 0.05)",
+        help="output sample period of the reduced model (default: 0.05)",
     )
     sim.add_argument(
         "--rtol",
         type=_positive_float,
         default=1e-8,
-        help="integrator relative tolerance (default: 1e-8)",
+        help="reduced-model integrator relative tolerance (default: 1e-8)",
     )
     sim.add_argument(
         "--window",
