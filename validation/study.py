@@ -21,8 +21,9 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -232,7 +233,7 @@ class StagePoint:
     r: float
     x: np.ndarray
     converged: bool
-    parameters: dict[str, float]
+    parameters: Mapping[str, float]
     unstable_before: int = -1
     unstable_after: int = -1
     engine_unstable_change: tuple[int, int] = (-1, -1)
@@ -246,7 +247,7 @@ class StagePoint:
         x = np.array(self.x, dtype=float)
         x.setflags(write=False)
         object.__setattr__(self, "x", x)
-        object.__setattr__(self, "parameters", dict(self.parameters))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
 
     def to_dict(self) -> dict[str, Any]:
         """The ``special_points.json`` object of this point (plain data; NaN stays NaN)."""
