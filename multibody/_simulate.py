@@ -57,6 +57,11 @@ class SolverSettings:
     ----------
     step : float
         Fixed step of the generalised-α integrator [s] (Exudyn halves it on Newton failure).
+        Default 0.04 s, twice the notes' 0.02 s: measured here, the steady turns of the three
+        branch test points moved by at most 2.3e-5 (relative r) and 1e-6 (V) against 0.02 s,
+        and the ground-loop transient of a 0.05 rad step at 20 m/s stays within the
+        multibody/reduced difference, at half the cost. The wheel-hop modes (ω h ≈ 5) are damped
+        by ρ∞ < 1. For limit cycles use 0.01 s and confirm with half of it (notes §4).
     spectral_radius : float
         Generalised-α ρ∞ in [0, 1]: 0.8 damps the wheel-hop modes without touching the 1 Hz
         dynamics.
@@ -69,7 +74,7 @@ class SolverSettings:
         Output sampling period [s]; a multiple of ``step`` gives evenly spaced samples.
     """
 
-    step: float = 0.02
+    step: float = 0.04
     spectral_radius: float = 0.8
     newton_rtol: float = 1e-6
     newton_atol: float = 1e-4

@@ -18,6 +18,7 @@ pytest.importorskip("exudyn")
 from multibody import simulate
 from multibody._laws import Laws
 from reduced_model import default_parameters
+from reduced_model.model import GroundModel
 from reduced_model.simulate import SimulationLimits
 from reduced_model.timeseries import RunStatus, TestPoint, classify
 
@@ -54,10 +55,14 @@ def test_static_loads_carry_the_weight(params, straight):
     # The piston masses are part of M, so the three tyres carry the whole weight.
     assert loads == pytest.approx(params.mass * params.g - upward, rel=1e-6)
     assert ts.P_ml[i] == pytest.approx(ts.P_mr[i], rel=1e-9)
-    # Static nose share from the pitch-moment balance of a rigid aircraft, a_m/(a_n + a_m),
-    # moved by the aerodynamic pitching moment and drag/thrust couples only by a few per cent.
+    # Nose/main split as the reduced model's own straight-run trim at the same speed (0.5 %);
+    # both also carry the same weight less lift to 0.2 % (the pitch attitudes differ by 0.02°
+    # because the piston weights shorten the multibody strokes, which changes the lift).
+    trim = GroundModel(params.replace(V0=60.0)).trim_straight()
     share = ts.P_n[i] / loads
-    assert share == pytest.approx(params.a_m / (params.a_n + params.a_m), rel=0.05)
+    assert share == pytest.approx(trim.loads[0] / trim.loads.sum(), rel=5e-3)
+    assert loads == pytest.approx(trim.loads.sum(), rel=2e-3)
+    assert ts.metadata["thrust"] == pytest.approx(trim.thrust, rel=2e-3)
 
 
 def test_straight_run_stays_straight_at_the_trimmed_speed(straight):

@@ -146,7 +146,7 @@ def test_recorded_functions_equal_python(shaped):
     mbs = SC.AddSystem()
     gc = laws.gear("mr").constants
     guard = gc.s_max + 0.5 * (gc.V_gas / gc.A_a - gc.s_max)
-    py = _oleo_function(laws.gear("mr"), guard, gc.K_st)
+    py = _oleo_function(laws.gear("mr"), guard, gc.K_st, None)
     sym = S.oleo_function(mbs, gc, guard)
     for _ in range(100):
         dl, dlt = -rng.uniform(-0.01, guard + 0.02), rng.uniform(-1.0, 1.0)
