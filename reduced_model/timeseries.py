@@ -218,6 +218,21 @@ class TimeSeries:
         object.__setattr__(self, "metadata", MappingProxyType(copy.deepcopy(dict(self.metadata))))
         object.__setattr__(self, "work", MappingProxyType(dict(self.work)))
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Mapping proxies cannot be pickled: rebuild from plain dicts (process pools, deepcopy).
+        return (
+            TimeSeries,
+            (
+                self.t,
+                dict(self.channels),
+                self.status,
+                self.message,
+                self.source,
+                dict(self.metadata),
+                dict(self.work),
+            ),
+        )
+
     def __getattr__(self, name: str) -> np.ndarray:
         # Only called when normal lookup fails: expose channels as attributes (ts.V, ts.beta).
         chans = self.__dict__.get("channels")
@@ -451,6 +466,27 @@ class Outcome:
             value = {k: float(v) for k, v in getattr(self, name).items()}
             object.__setattr__(self, name, MappingProxyType(value))
         object.__setattr__(self, "kind", OutcomeKind(self.kind))
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Mapping proxies cannot be pickled: rebuild from plain dicts.
+        return (
+            Outcome,
+            (
+                self.kind,
+                self.message,
+                self.window,
+                dict(self.mean),
+                dict(self.minimum),
+                dict(self.maximum),
+                dict(self.drift),
+                dict(self.spread),
+                self.period,
+                self.psi_dot,
+                self.turn_radius,
+                self.n_cycles,
+                self.status,
+            ),
+        )
 
     @property
     def settled(self) -> bool:

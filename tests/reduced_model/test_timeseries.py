@@ -5,8 +5,10 @@ Every classifier test uses a synthetic signal whose answer is known in closed fo
 
 from __future__ import annotations
 
+import copy
 import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -87,6 +89,20 @@ def test_window_and_dict_round_trip():
     ts2 = TimeSeries(t=t, channels=ts.channels, metadata=meta)
     meta["test_point"]["V0"] = 1.0  # the record holds its own copy
     assert ts2.metadata["test_point"]["V0"] == 77.0
+
+
+def test_pickle_and_deepcopy_round_trip():
+    # Process pools (parallel test points) pickle results.
+    t = np.linspace(0.0, 100.0, 1001)
+    ts = make_ts(t, V=70.0 + 0.0 * t, status=RunStatus.COMPLETED)
+    for back in (pickle.loads(pickle.dumps(ts)), copy.deepcopy(ts)):
+        assert isinstance(back, TimeSeries) and back.metadata == ts.metadata
+        np.testing.assert_array_equal(back.V, ts.V)
+        assert not back.V.flags.writeable and back.status is ts.status
+    out = classify(ts)
+    back = pickle.loads(pickle.dumps(out))
+    assert json.dumps(back.to_dict()) == json.dumps(out.to_dict())  # NaN-aware equality
+    assert back.kind is OutcomeKind.STEADY and back.mean["V"] == 70.0
 
 
 def test_status_messages():
