@@ -166,7 +166,7 @@ def _readonly(a: Any, name: str, n: int | None = None) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: equality and hash by identity
 class TimeSeries:
     """A sampled time-domain run with named channels (see the module docstring).
 
