@@ -2,17 +2,20 @@
 
 Commands (each takes ``--params FILE``, default the shipped set, and ``--out DIR``)::
 
-    uavbif simulate [--v0 V] [--v-init V] [--steer RAD] [--t-step S] [--t-end S] ...
+    uavbif simulate [--v0 V] [--v-init V] [--steer RAD] [--t-step S] [--t-end S]
+                    [--model reduced|multibody|both] [--stop-when-settled] ...
     uavbif params show  [FILE]
     uavbif params check [FILE]
     uavbif params trim  [FILE] [--speeds 0,45,77,110,125]
 
 Bad input (an invalid parameter file, a bad number, a steering angle outside [-π/2, π/2], a
-non-positive speed, an unwritable output directory) is reported as ONE line on stderr with exit
-status 2, before any long computation starts. A run that fails numerically (a wheel lifts, the
-integrator fails, a trim does not exist at one of the speeds) is not bad input: it is written out
-with its status and message and the command exits 0, so ``make report`` keeps its files; the
-status is in ``summary.json`` (``status``) and on stdout.
+non-positive speed, a ``simulate`` speed without a straight-run trim, an unwritable output
+directory) is reported as ONE line on stderr with exit status 2, before any long computation
+starts. A run that fails numerically (a wheel lifts, the aircraft rolls over or stops, the
+integrator fails) is not bad input: it is written out with its status and message and the
+command exits 0, so ``make report`` keeps its files; the status is in ``summary.json``
+(``status``) and on stdout. In ``params trim`` a speed without a trim is a row marked
+``failed`` with the reason.
 """
 
 from __future__ import annotations
