@@ -38,6 +38,7 @@ from reduced_model.timeseries import RunStatus, TestPoint, TimeSeries, settled
 
 from . import _contact
 from ._frames import euler_from_exudyn, steer_to_exudyn
+from ._laws import Laws
 from ._mass import GEARS, tyre_radius
 from ._model import MultibodyModel, Pose
 
@@ -153,17 +154,15 @@ class TrimSettings:
 # ---------------------------------------------------------------------------------------------
 # Hand static estimate
 # ---------------------------------------------------------------------------------------------
-def hand_pose(model: MultibodyModel | None, params: AircraftParameters, V: float) -> Pose:
-    """Static straight-run estimate at speed V (the settling corrects what it neglects).
+def hand_pose(params: AircraftParameters, V: float) -> Pose:
+    """Static straight-run estimate at speed V [m/s] (the settling corrects what it neglects).
 
     Gear loads from the pitch-moment balance of weight minus lift at α = 0 (pitching moment and
     thrust moment neglected), strokes from the oleo law at rest, tyre deflections load/k; height
     and pitch from the nose and main deflection equations (model_spec §3.4, small angles).
     """
-    from ._laws import Laws  # the laws are needed before a model exists
-
     p = params
-    laws = model.laws if model is not None else Laws(p)
+    laws = Laws(p)
     _, _, Fz, _, _, _ = laws.airframe(V, 0.0, 0.0, 0.0, 0.0, 0.0)
     W = p.mass * p.g + Fz  # Fz < 0 is lift (z down)
     span = p.a_n + p.a_m
@@ -499,7 +498,7 @@ def build_model(
         raise TypeError(f"params must be AircraftParameters, got {type(params).__name__}")
     if not isinstance(test_point, TestPoint):
         raise TypeError(f"test_point must be a TestPoint, got {type(test_point).__name__}")
-    model = MultibodyModel(params, hand_pose(None, params, test_point.V0), symbolic=symbolic)
+    model = MultibodyModel(params, hand_pose(params, test_point.V0), symbolic=symbolic)
     model.steering.set(test_point.steer_angle, test_point.t_step)
     return model
 
