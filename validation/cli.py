@@ -21,6 +21,7 @@ command exits 0, so ``make report`` keeps its files; the status is in ``summary.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 import time
@@ -102,6 +103,10 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
         default=out_default,
         help="output directory" + (f" (default: {out_default})" if out_default else ""),
     )
+
+
+_COMMAND_MODULES = ("validation.cmd_continue",)
+"""Modules whose ``add_parser(subparsers)`` adds a subcommand (with its ``handler`` default)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -214,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
                 help="trim speeds in m/s (default: 0,45,77,110,125)",
             )
         p.set_defaults(handler=handler)
+    # Commands that live in their own modules register themselves through add_parser().
+    for module in _COMMAND_MODULES:
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
