@@ -96,24 +96,36 @@ class Pose:
 
 
 class _Steering:
-    """Steering schedule read by the nose tyre: 0 before ``t_step``, then ``angle`` (reduced
-    sign). For recorded (symbolic) functions it also feeds Exudyn's symbolic variables."""
+    """Steering schedule read by the nose tyre: 0 up to ``t_step``, then ``angle`` (reduced
+    sign). For recorded (symbolic) functions it also feeds Exudyn's symbolic variables.
 
-    __slots__ = ("angle", "symbolic", "t_step")
+    The implicit integrator evaluates forces at the end of each step, so the force acting over
+    a step [t_k, t_k + h] is the one at t_k + h: the switch is ``t > t_step`` (plus a round-off
+    margin on the accumulated time), which makes the first steered step the one starting at
+    t_step, as for the reduced model's step. With ``>=`` it came one step early.
+    """
+
+    __slots__ = ("angle", "symbolic", "t_on", "t_step")
 
     def __init__(self) -> None:
         self.angle = 0.0
         self.t_step = 0.0
+        self.t_on = 0.0
         self.symbolic: Any = None
 
     def set(self, angle: float, t_step: float) -> None:
         self.angle, self.t_step = float(angle), float(t_step)
+        self.t_on = self.t_step + 1e-9 * (1.0 + abs(self.t_step))
         if self.symbolic is not None:
             a = steer_to_exudyn(self.angle)
-            self.symbolic.set(math.cos(a), math.sin(a), self.t_step)
+            self.symbolic.set(math.cos(a), math.sin(a), self.t_on)
+
+    def on(self, t: Any) -> Any:
+        """True (elementwise for arrays) where the steering is applied."""
+        return t > self.t_on
 
     def exudyn_angle(self, t: float) -> float:
-        return steer_to_exudyn(self.angle) if t >= self.t_step else 0.0
+        return steer_to_exudyn(self.angle) if t > self.t_on else 0.0
 
 
 class MultibodyModel:

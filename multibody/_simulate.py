@@ -451,11 +451,11 @@ def recorded_timeseries(
         dist = np.asarray(mbs.GetSensorStoredData(model._s_oleo[g]))[:n, 1]
         ch[f"s_{g}"] = model._strut_length[g] - dist
         args = [np.asarray(mbs.GetSensorStoredData(s))[:n, 1:].T for s in model._s_tyre[g]]
-        a = np.where(t >= steer.t_step, steer_to_exudyn(steer.angle), 0.0) if g == "n" else 0.0
+        a = np.where(steer.on(t), steer_to_exudyn(steer.angle), 0.0) if g == "n" else 0.0
         c = _contact.contact(np, *args, tyre_radius(model.params, g), np.cos(a), np.sin(a))
         ch[f"P_{g}"] = np.asarray(model.laws.gear(g).vertical(c.delta, c.delta_rate), dtype=float)
         ch[f"slip_{g}"] = np.arctan2(c.v_lat, c.v_long)
-    ch["steer"] = np.where(t >= steer.t_step, steer.angle, 0.0)
+    ch["steer"] = np.where(steer.on(t), steer.angle, 0.0)
     return TimeSeries(
         t=t[keep],
         channels={k: a[keep] for k, a in ch.items()},

@@ -247,7 +247,7 @@ def tyre_function(mbs: Any, gc: L.GearConstants, radius: float, steering: Any) -
             cs, sn = 1.0, 0.0
         else:
             c_var, s_var, t_var = steering.get()
-            on = t >= t_var
+            on = t > t_var  # t_var is the switch time t_on of _model._Steering
             cs = M.ifelse(on, c_var, 1.0)
             sn = M.ifelse(on, s_var, 0.0)
         c = _contact.contact(M, displacement, rotation, velocity, angularVelocity, radius, cs, sn)

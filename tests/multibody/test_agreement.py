@@ -101,3 +101,24 @@ def test_differences_come_from_the_piston_masses():
         )
     for k in range(3):
         assert errors["light"][k] < 0.6 * errors["base"][k], errors
+
+
+def test_transient_follows_the_reduced_model():
+    # A gentle 0.02 rad step at 20 m/s, 60 s: the two models' time histories, not only their end
+    # states, agree. Bounds are about twice the measured differences, which come from (i) the
+    # step's discretisation (the implicit step responds h/2 late: r differs by ~0.0016 rad/s in
+    # the first step at h = 0.04 s) and (ii) the piston masses (roll 2.5e-3 rad; 5.5e-4 rad with
+    # ten times lighter pistons).
+    from reduced_model.simulate import simulate_test_point
+
+    p = default_parameters()
+    tp = TestPoint(20.0, 20.0, 0.02, 2.0)
+    red = simulate_test_point(p, tp, 60.0)
+    mb = simulate(p, tp, 60.0, early_stop=False)
+    assert red.status.label == "completed" and mb.status.label == "completed"
+    t = mb.t[mb.t <= red.t[-1]]
+    bounds = {"V": 1e-3, "r": 4e-3, "beta": 6e-4, "phi": 5e-3, "psi": 3e-3, "P_ml": 400.0,
+              "P_mr": 400.0, "s_ml": 5e-3}  # fmt: skip
+    for c, bound in bounds.items():
+        diff = np.interp(t, red.t, red.channel(c)) - mb.channel(c)[: t.size]
+        assert np.max(np.abs(diff)) < bound, (c, np.max(np.abs(diff)))
