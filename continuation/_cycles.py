@@ -53,12 +53,12 @@ _ADAPT_EVERY = 3
 _MIN_TANGENT_COS = 0.9
 # Newton iterations at or below which the step grows.
 _FAST_NEWTON = 3
-# Unbounded-period detection (only without an explicit period_bound): over this many
-# consecutive steps the period grows monotonically by at least the factor while the parameter
-# stays put to the relative tolerance.
-_UNBOUNDED_WINDOW = 12
-_UNBOUNDED_FACTOR = 1.5
-_UNBOUNDED_PARAM_RTOL = 1e-7
+# Unbounded-period detection (only without an explicit period_bound): see _unbounded_period.
+_UNBOUNDED_MIN_STEPS = 5
+_UNBOUNDED_FRACTION = 1e-6
+# Multipliers whose "trivial" member is farther than this from 1 are not trusted: their
+# unstable counts are reported as unknown (-1) and they take no part in PD/NS detection.
+_TRIVIAL_TRUST = 1e-3
 
 
 def _frozen(a: Any, dtype: Any = None) -> np.ndarray:
@@ -83,9 +83,11 @@ class CycleBranch:
         Floquet multipliers, trivial one included, by decreasing modulus (NaN when
         ``Settings.compute_eigenvalues`` is false).
     stable : ndarray, (k,), bool
-        All nontrivial multipliers inside the unit circle.
+        All nontrivial multipliers inside the unit circle (False when unknown).
     n_unstable_multipliers : ndarray, (k,), int
-        Number of nontrivial multipliers outside the unit circle.
+        Number of nontrivial multipliers outside the unit circle; -1 when unknown: not
+        computed, or not trustworthy because the trivial multiplier is off 1 by more than
+        1e-3 (see :attr:`trivial_multiplier_error`; happens on near-homoclinic orbits).
     amplitude : ndarray, (k,)
         L2 amplitude ``sqrt(∫_0^1 |x - x̄|^2 dtau)`` of the orbit about its mean ``x̄``.
     peak_to_peak : ndarray, (k, n)
@@ -482,6 +484,14 @@ def _measures(col: Collocation, u: np.ndarray) -> tuple[float, np.ndarray]:
     return amp, maxs - mins
 
 
+def _counts(mu: np.ndarray) -> tuple[int, int, int]:
+    """Unstable counts (total, real negative, complex), or -1s when the multipliers are unknown
+    or untrustworthy (the trivial one off 1 by more than ``_TRIVIAL_TRUST``)."""
+    if not np.all(np.isfinite(mu)) or np.min(np.abs(mu - 1.0)) > _TRIVIAL_TRUST:
+        return (-1, -1, -1)
+    return count_unstable(mu)
+
+
 def _critical(mu: np.ndarray, kind: str) -> complex | None:
     """The multiplier a PD or NS test follows (nearest the unit circle of its type)."""
     if not np.all(np.isfinite(mu)):
@@ -614,9 +624,7 @@ def continue_cycles(
         return mu
 
     def counts_of(mu: np.ndarray) -> tuple[int, int, int]:
-        if not st.compute_eigenvalues or not np.all(np.isfinite(mu)):
-            return (-1, -1, -1)
-        return count_unstable(mu)
+        return _counts(mu) if st.compute_eigenvalues else (-1, -1, -1)
 
     # ---- first orbit from the Hopf point ----------------------------------------------------
     tau = col.tau_nodes
@@ -746,20 +754,28 @@ def continue_cycles(
 
 
 def _unbounded_period(points: list[_Point]) -> str | None:
-    """A message when the period keeps growing while the parameter has stopped moving."""
-    if len(points) < _UNBOUNDED_WINDOW + 1:
+    """A message when the period keeps growing while the parameter has stopped moving.
+
+    Test: over the stretch of the branch in which the period doubled (monotonically, in at
+    least a few steps), the parameter moved by less than ``_UNBOUNDED_FRACTION`` of its whole
+    range along the branch. Near a homoclinic orbit ``lam - lam_hom ~ exp(-c T)``, so this
+    holds soon after the approach starts, whatever the saddle's eigenvalues and the steps.
+    """
+    T = np.array([pt.u[-2] for pt in points])
+    if T.size < 2 or T[-1] < 2.0 * T[0]:
         return None
-    recent = points[-(_UNBOUNDED_WINDOW + 1) :]
-    T = np.array([pt.u[-2] for pt in recent])
-    lam = np.array([pt.u[-1] for pt in recent])
-    if not np.all(np.diff(T) > 0.0) or T[-1] < _UNBOUNDED_FACTOR * T[0]:
+    j = int(np.flatnonzero(T <= 0.5 * T[-1])[-1])
+    if T.size - 1 - j < _UNBOUNDED_MIN_STEPS or not np.all(np.diff(T[j:]) > 0.0):
         return None
-    if np.ptp(lam) > _UNBOUNDED_PARAM_RTOL * max(1.0, abs(lam[-1])):
+    lam = np.array([pt.u[-1] for pt in points])
+    span = float(np.ptp(lam))
+    change = float(np.ptp(lam[j:]))
+    if span == 0.0 or change > _UNBOUNDED_FRACTION * span:
         return None
     return (
-        f"the period grows without bound (from {T[0]:.6g} to {T[-1]:.6g} over the last "
-        f"{_UNBOUNDED_WINDOW} steps while {{name}} stayed within {np.ptp(lam):.2e} of "
-        f"{lam[-1]:.12g}): approach to a homoclinic orbit"
+        f"the period grows without bound (it doubled from {T[j]:.6g} to {T[-1]:.6g} while "
+        f"{{name}} moved by only {change:.2e}, to {lam[-1]:.12g}): approach to a homoclinic "
+        "orbit"
     )
 
 
@@ -896,7 +912,7 @@ def _locate(solver, prev: _Point, new: _Point, test, multipliers, st: Settings) 
         u, _, lu, Jx = res
         v = _tangent(lu, col, prev.v)
         mu = multipliers(col, u, Jx)
-        counts = count_unstable(mu) if np.all(np.isfinite(mu)) else (-1, -1, -1)
+        counts = _counts(mu)
         pt = _Point(col, u, v, mu, counts, prev.s + s)
         fs = test(pt)
         best = pt

@@ -67,11 +67,18 @@ def assert_cycle_branch_consistent(
         assert np.max(np.abs(dX - br.period[i] * F)) < 1e-3 * scale
     if trivial_tol is not None:
         assert np.max(br.trivial_multiplier_error) < trivial_tol, br.trivial_multiplier_error
+    # counts are unknown (-1) exactly where the multipliers are not computed or not trusted
+    nun = br.n_unstable_multipliers
+    with np.errstate(invalid="ignore"):
+        untrusted = ~(br.trivial_multiplier_error <= 1e-3)
+    assert np.array_equal(nun == -1, untrusted)
     # the unstable count changes only at labelled points, by the amount of their kind
-    changes = np.flatnonzero(np.diff(br.n_unstable_multipliers))
+    known = (nun[:-1] >= 0) & (nun[1:] >= 0)
+    changes = np.flatnonzero(known & (np.diff(nun) != 0))
     for sp in br.special_points:
         before, after = sp.unstable_change
-        assert abs(after - before) == CHANGE[sp.kind], (sp.label, sp.unstable_change)
+        if before >= 0 and after >= 0:
+            assert abs(after - before) == CHANGE[sp.kind], (sp.label, sp.unstable_change)
         assert before == br.n_unstable_multipliers[sp.index]
         assert after == br.n_unstable_multipliers[sp.index + 1]
         assert br.arclength[sp.index] <= sp.bracket[0] <= sp.bracket[1]
@@ -461,7 +468,8 @@ def test_lorenz_homoclinic_explosion() -> None:
     assert abs(br.p[-1, 0] - LORENZ_R_HOMOCLINIC) < 1e-6
     # no spurious fold-of-cycles labels along the near-vertical part
     assert br.special_points == ()
-    assert np.all(br.n_unstable_multipliers == 1)
+    nun = br.n_unstable_multipliers
+    assert np.all((nun == 1) | (nun == -1)) and np.all(nun[br.period <= 5.0] == 1)
     # Near the homoclinic orbit the flow direction and the unstable Floquet direction become
     # almost parallel where the orbit leaves the saddle: the trivial multiplier is then
     # intrinsically ill-conditioned (measured deviation 1e-5 at T = 5, 1e-3 at T = 8, the same
@@ -738,3 +746,41 @@ def test_start_from_a_perturbed_hopf_point() -> None:
         assert_cycle_branch_consistent(br, prob)
     assert abs(runs[0].period[-1] - runs[1].period[-1]) < 1e-9
     assert np.allclose(runs[0].peak_to_peak[-1], runs[1].peak_to_peak[-1], atol=1e-9)
+
+
+# -- near a Bogdanov–Takens point: cycles from the Hopf point end at a saddle homoclinic -------
+def bt_cycles(beta2: float) -> tuple[Problem, CycleBranch]:
+    """BT normal form with s = -1 at fixed beta2 < 0, free beta1 (Hopf at beta1 = 0)."""
+    from benchmark_problems import bogdanov_takens
+
+    prob = bogdanov_takens(-1.0, [0.0, 0.0], 0.0, beta2)
+    hb = hopf_point(prob, [0.0, 0.0], [0.0, beta2])
+    period_h = 2 * math.pi / math.sqrt(-beta2)
+    st = Settings(ds=0.01, ds_max=0.5)
+    return prob, continue_cycles(
+        prob, hb, "beta1", (-1.0, 1.0), settings=st, period_bound=5 * period_h
+    )
+
+
+def bt_homoclinic_deviation(br: CycleBranch, beta2: float) -> float:
+    """Relative deviation of the end of the branch from the asymptotic homoclinic curve
+    beta1 = -(6/25) beta2^2 (design/benchmarks.md)."""
+    return br.p[-1, 0] / (-6.0 / 25.0 * beta2**2) - 1.0
+
+
+def test_bt_cycles_end_at_the_homoclinic_curve() -> None:
+    prob, br = bt_cycles(-0.1)
+    assert br.status is Status.PERIOD_BOUND, br.message
+    assert np.all(br.p[:, 0] < 0) and br.special_points == ()  # no spurious LPC/PD
+    nun = br.n_unstable_multipliers
+    assert np.all((nun == 0) | (nun == -1)) and nun[0] == 0  # stable (s = -1: supercritical)
+    # measured -1.19e-2: the asymptotic formula's next term is O(beta2^3), i.e. ~|beta2|
+    assert abs(bt_homoclinic_deviation(br, -0.1)) < 0.02
+    assert_cycle_branch_consistent(br, prob, trivial_tol=None)
+
+
+@pytest.mark.slow
+def test_bt_homoclinic_deviation_shrinks_like_beta2() -> None:
+    devs = {b2: bt_homoclinic_deviation(bt_cycles(b2)[1], b2) for b2 in (-0.1, -0.02)}
+    # measured -1.19e-2 and -2.40e-3: ratio 4.96 for a 5x smaller beta2
+    assert 4.0 < devs[-0.1] / devs[-0.02] < 6.0
