@@ -13,12 +13,13 @@ instead of the model's exact complex-step one (the ratio is machine independent)
 from __future__ import annotations
 
 import argparse
+import math
 import tempfile
 import time
 from pathlib import Path
 
 from continuation import Problem, continue_equilibria
-from reduced_model import load_parameters, spec_parameters
+from reduced_model import REDUCED_STATES, load_parameters, spec_parameters, state_index
 from validation.figures import final_motion_runs, plot_fig4, plot_fig5
 from validation.study import (
     DEFAULT_BRANCH_SETTINGS,
@@ -89,8 +90,12 @@ def main() -> None:
     prob, _, _ = steering_problem(params, args.v0)
     fd = Problem(prob.f, prob.x0, prob.p0, names=prob.names)
     t1 = time.perf_counter()
-    hi = float(study.theta.max()) if len(study) else 1.0
-    br_fd = continue_equilibria(fd, 0, (0.0, hi), DEFAULT_BRANCH_SETTINGS, direction="forward")
+    hi = math.pi / 2
+    bounds = [(-math.inf, math.inf)] * len(REDUCED_STATES)
+    bounds[state_index("u")] = (0.5 * study.V_floor, math.inf)  # the study's own stop
+    br_fd = continue_equilibria(
+        fd, 0, (0.0, hi), DEFAULT_BRANCH_SETTINGS, direction="forward", state_bounds=bounds
+    )
     t_fd = time.perf_counter() - t1
     t_ex = study.stage("branch").wall_time
     print(f"baseline: branch with central-difference Jacobians {t_fd:.2f} s ({len(br_fd)} points,"

@@ -12,8 +12,10 @@ Writes into ``--out DIR``:
   families and the status of every stage;
 * ``cycles.csv`` (when cycles were computed): one row per orbit (θ, period, stability, V/β/r
   min, max, mean);
-* ``fig4.png/.svg`` (linear θ axis), ``fig4_log.png/.svg`` (logarithmic θ axis) and
-  ``fig5.png/.svg`` (ground tracks of the final motions, from reduced-model time runs).
+* ``fig4.png/.svg`` (linear θ axis), ``fig4_log.png/.svg`` (logarithmic θ axis), with the
+  final motion of ``--attractor-runs`` manoeuvres from a straight run at V0 (also listed in
+  ``special_points.json`` under ``attractor_runs``), and ``fig5.png/.svg`` (ground tracks of
+  the final motions, from reduced-model time runs).
 
 Exit status: 0 when every stage finished normally, 1 when a stage stopped part-way or failed
 (the files are still written, with the status and message), 2 on bad input (one line on stderr).
@@ -120,6 +122,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="skip the time runs of Fig. 5 (Fig. 4 is still drawn)",
     )
+    p.add_argument(
+        "--attractor-runs",
+        type=int,
+        default=8,
+        metavar="N",
+        help="time runs from a straight run at V0 to N steering angles, drawn on "
+        "Fig. 4 (default 8; 0: none)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=run_continue)  # fmt: skip
     return p
@@ -184,6 +194,20 @@ def write_cycles_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+def _attractor_thetas(study: Any, n: int) -> list[float]:
+    """``n`` steering angles for the Fig. 4 runs: geometric from 1e-3 rad to the branch end
+    (the folds of the spec's defaults sit below 0.01 rad), plus the middle of every stable
+    segment's θ range."""
+    import numpy as np
+
+    top = float(study.theta.max())
+    grid = set(np.geomspace(min(1e-3, top / 2), top * 0.98, n).round(6).tolist())
+    for seg in study.segments:
+        if seg.stable and seg.theta_range[1] > 0:
+            grid.add(round(0.5 * (seg.theta_range[0] + seg.theta_range[1]), 6))
+    return sorted(grid)
+
+
 def run_continue(args: argparse.Namespace) -> int:
     """Handler of ``uavbif continue`` (returns the exit status; see the module docstring)."""
     from validation._io import prepare_out_dir, write_json
@@ -198,6 +222,8 @@ def run_continue(args: argparse.Namespace) -> int:
         raise _usage_error(f"--theta-max {args.theta_max:g} rad is outside (0, pi/2]")
     if not 0.0 <= args.v_floor < V0:
         raise _usage_error(f"--v-floor {args.v_floor:g} m/s must be in [0, V0 = {V0:g})")
+    if args.attractor_runs < 0:
+        raise _usage_error(f"--attractor-runs must be >= 0, got {args.attractor_runs}")
     out = prepare_out_dir(args.out)
 
     from validation.study import DEFAULT_CYCLE_SETTINGS
@@ -229,8 +255,19 @@ def run_continue(args: argparse.Namespace) -> int:
     if not args.no_plots:
         from validation.figures import final_motion_runs, plot_fig4, plot_fig5
 
-        files += plot_fig4(study, out / "fig4.png")
-        files += plot_fig4(study, out / "fig4_log.png", log_theta=True)
+        runs = ()
+        if args.attractor_runs > 0 and len(study) and not args.no_runs:
+            from validation.study import attractor_map
+
+            if not args.quiet:
+                print("uavbif continue: time runs for the Fig. 4 regions", file=sys.stderr,
+                      flush=True)  # fmt: skip
+            runs = attractor_map(study, _attractor_thetas(study, args.attractor_runs),
+                                 progress=None if args.quiet else _Progress())  # fmt: skip
+            doc["attractor_runs"] = [r.to_dict() for r in runs]
+            write_json(doc, out / "special_points.json")  # rewritten with the runs
+        files += plot_fig4(study, out / "fig4.png", attractors=runs)
+        files += plot_fig4(study, out / "fig4_log.png", log_theta=True, attractors=runs)
         if not args.no_runs and len(study):
             if not args.quiet:
                 print("uavbif continue: time runs for Fig. 5", file=sys.stderr, flush=True)

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 
 from reduced_model import GroundModel, TestPoint, TimeSeries, classify
 from reduced_model.simulate import simulate, simulate_test_point
-from validation.study import SteeringStudy
+from validation.study import AttractorRun, SteeringStudy
 
 __all__ = [
     "FinalMotion",
@@ -99,13 +99,37 @@ def stability_regions(study: SteeringStudy) -> list[tuple[float, float, str]]:
     return out
 
 
+_ATTRACTOR_STYLE = {
+    "periodic": ("D", "#7b3294"),
+    "liftoff": ("x", "#d7191c"),
+    "rollover": ("x", "#67001f"),
+    "stopped": ("v", "0.35"),
+    "transient": ("P", "#fdae61"),
+}
+_SEGMENT_COLOURS = ("#1a9641", "#2c7bb6", "#a6611a", "#018571", "#5e3c99", "#e66101")
+
+
+def _attractor_style(kind: str) -> tuple[str, str]:
+    if kind in _ATTRACTOR_STYLE:
+        return _ATTRACTOR_STYLE[kind]
+    if kind.startswith("L") and kind[1:].isdigit():
+        return "o", _SEGMENT_COLOURS[(int(kind[1:]) - 1) % len(_SEGMENT_COLOURS)]
+    return "*", "k"
+
+
 def plot_fig4(
     study: SteeringStudy,
     path: str | Path,
     theta_max: float | None = None,
     log_theta: bool = False,
+    attractors: Sequence[AttractorRun] = (),
 ) -> list[Path]:
     """Fig. 4: V against θ_l at V0 with stability, special points, cycles and regions.
+
+    The θ_l axis is shaded by :func:`stability_regions`. When ``attractors`` (from
+    :func:`validation.study.attractor_map`) are given, each manoeuvre is drawn as a marker at
+    its start (θ_l, V_init), coloured by where it ended (a segment label such as L1, a limit
+    cycle, or a failure such as a wheel lift-off), joined by a dotted line to its final speed.
 
     Parameters
     ----------
@@ -123,14 +147,15 @@ def plot_fig4(
     list of Path
         The PNG and SVG files.
     """
-    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    fig = Figure(figsize=(10.5, 5.6), layout="constrained")
     ax = fig.add_subplot()
     if len(study) == 0:
         ax.text(0.5, 0.5, "no branch: " + study.stage("trim").message, ha="center",
                 transform=ax.transAxes, wrap=True)  # fmt: skip
         return _save(fig, Path(path))
     th, V = study.theta, study.V
-    for lo, hi, kind in stability_regions(study):
+    regions = stability_regions(study)
+    for lo, hi, kind in regions:
         ax.axvspan(lo, hi, color=_REGION_COLOURS[kind], alpha=0.6, lw=0, zorder=0)
     for seg in study.segments:
         sl = slice(seg.start, min(seg.stop + 1, len(study)))
@@ -156,13 +181,31 @@ def plot_fig4(
             text += f" ({sp.mode}, {'sub' if sp.criticality == 'subcritical' else 'super'})"
         ax.annotate(text, (sp.theta, sp.V), textcoords="offset points", xytext=(7, -12),
                     fontsize=9, color=c, zorder=7)  # fmt: skip
+    seen: set[str] = set()
+    for run in attractors:
+        m, c = _attractor_style(run.attractor)
+        ax.plot([run.theta, run.theta], [run.V_init, run.V_final], ":", color=c, lw=0.8, zorder=4)
+        ax.plot(
+            run.theta,
+            run.V_init,
+            m,
+            color=c,
+            ms=8,
+            mew=2,
+            zorder=8,
+            label=None if run.attractor in seen else f"start at V_init → {run.attractor}",
+        )
+        ax.plot(run.theta, run.V_final, ".", color=c, ms=5, zorder=8)  # fmt: skip
+        seen.add(run.attractor)
     # legend entries for the conventions
     ax.plot([], [], "k-", lw=1.6, label="stable steady turn")
     ax.plot([], [], "k--", lw=1.1, label="unstable steady turn")
     if any(len(f) for f in study.cycles):
         ax.plot([], [], "-", color="#7b3294", label="limit cycle V min/max (• stable)")
+    present = {kind for _, _, kind in regions}
     for kind, colour in _REGION_COLOURS.items():
-        ax.fill_between([], [], color=colour, alpha=0.6, label=kind)
+        if kind in present:
+            ax.fill_between([], [], color=colour, alpha=0.6, label=f"θ_l with {kind}")
     if log_theta:
         ax.set_xscale("log")
         ax.set_xlim(max(th[th > 0].min(), 1e-5), theta_max or th.max())
@@ -177,7 +220,7 @@ def plot_fig4(
         title += f"  [{bad[0].name}: {bad[0].status}]"
     ax.set_title(title, fontsize=10)
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
     return _save(fig, Path(path))
 
 

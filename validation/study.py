@@ -46,6 +46,7 @@ __all__ = [
     "DEFAULT_BRANCH_SETTINGS",
     "DEFAULT_CYCLE_SETTINGS",
     "STEERING_SHARE_THRESHOLD",
+    "AttractorRun",
     "Confirmation",
     "CycleFamily",
     "HopfMode",
@@ -53,6 +54,7 @@ __all__ = [
     "StagePoint",
     "StageReport",
     "SteeringStudy",
+    "attractor_map",
     "confirm_cycle",
     "confirm_equilibrium",
     "steering_problem",
@@ -1013,3 +1015,84 @@ def confirm_cycle(
         V_range_orbit=(lo_o, hi_o),
         wall_time=time.perf_counter() - t0,
     )
+
+
+@dataclass(frozen=True)
+class AttractorRun:
+    """Where one steering manoeuvre ends (for the regions of Fig. 4).
+
+    A straight run at ``V_init`` (thrust trimmed at the study's V0) steered to ``theta`` [rad]
+    at ``t_step``; ``attractor`` is the label of the stable segment whose steady turn it ends
+    on (``"L1"``...), ``"periodic"`` (a limit cycle), ``"transient"`` (not settled, or settled
+    away from every stable segment), or the failed run's status (``"liftoff"``, ``"rollover"``,
+    ``"stopped"``, ...). ``V_final`` [m/s] is the last speed; ``message`` the classifier's verdict.
+    """
+
+    theta: float
+    V_init: float
+    attractor: str
+    V_final: float
+    message: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def _speeds_at(study: SteeringStudy, seg: Segment, theta: float) -> float:
+    th = study.theta[seg.start : seg.stop]
+    V = study.V[seg.start : seg.stop]
+    order = np.argsort(th)
+    return float(np.interp(theta, th[order], V[order]))
+
+
+def attractor_map(
+    study: SteeringStudy,
+    thetas: np.ndarray | list[float],
+    V_inits: np.ndarray | list[float] | None = None,
+    t_end: float = 500.0,
+    t_step: float = 1.0,
+    window: float = 60.0,
+    progress: ProgressFn | None = None,
+) -> tuple[AttractorRun, ...]:
+    """Final motion of steering manoeuvres over a grid of (θ_l, V_init) ([Y21] Fig. 4 regions).
+
+    Each run is a reduced-model :class:`~reduced_model.TestPoint` (straight run at ``V_init``,
+    step to θ_l at ``t_step``, thrust of the study's V0), stopped early once settled for
+    ``window`` seconds. A steady end is attributed to the stable segment whose speed at that θ_l
+    is nearest to the final speed, if within 2 % + 0.2 m/s. ``V_inits`` defaults to ``[V0]``
+    (the paper's "starting from high speed").
+    """
+    from reduced_model import TestPoint, classify
+    from reduced_model.simulate import simulate_test_point
+
+    V_inits = [study.V0] if V_inits is None else list(V_inits)
+    stable = [s for s in study.segments if s.stable]
+    out = []
+    n = 0
+    for V_init in V_inits:
+        for theta in thetas:
+            tp = TestPoint(V0=study.V0, V_init=float(V_init), steer_angle=float(theta),
+                           t_step=t_step)  # fmt: skip
+            ts = simulate_test_point(study.params, tp, t_end=t_end, sample_period=0.1,
+                                     stop_when_settled=True, settle_window=window)  # fmt: skip
+            oc = classify(ts, window=min(window, max(ts.duration - t_step, 1e-3)))
+            V_fin = float(ts.final("V"))
+            if not ts.success:
+                kind = ts.status.label
+            elif str(oc.kind) == "periodic":
+                kind = "periodic"
+            else:
+                kind = "transient"
+                best = math.inf
+                for seg in stable:
+                    a, b = seg.theta_range
+                    if not a <= theta <= b:
+                        continue
+                    d = abs(_speeds_at(study, seg, float(theta)) - V_fin)
+                    if d < best and d <= 0.02 * V_fin + 0.2:
+                        best, kind = d, seg.label
+            out.append(AttractorRun(float(theta), float(V_init), kind, V_fin, oc.message))
+            n += 1
+            if progress is not None:
+                progress("attractors", n, float(theta), V_fin)
+    return tuple(out)

@@ -338,3 +338,20 @@ def test_full_study_with_figures(tmp_path):
     assert kinds["fast large circle"].turn_radius > 1000.0
     assert kinds["slow small circle"].turn_radius < 20.0
     assert plot_fig4(s, tmp_path / "f4.png") and plot_fig5(runs, tmp_path / "f5.png")
+
+
+def test_attractor_runs_for_fig4(study, tmp_path):
+    """Two manoeuvres from a straight run at V0: a small step ends on the fast stable branch
+    L1 (at the branch's speed for that angle); a 0.1 rad step lifts the inner main wheel (the
+    spec set's short track and high CG, model_spec §8)."""
+    from validation.figures import plot_fig4
+    from validation.study import attractor_map
+
+    runs = attractor_map(study, [0.003, 0.1], t_end=500.0)
+    fast, big = runs
+    assert fast.attractor == "L1", fast.message
+    V_branch = study.speed_at_theta(0.003, near_V=76.0)
+    assert abs(fast.V_final - V_branch) < 0.02 * V_branch
+    assert big.attractor == "liftoff", big.message
+    files = plot_fig4(study, tmp_path / "f4.png", attractors=runs)
+    assert all(f.stat().st_size > 1000 for f in files)
