@@ -159,3 +159,19 @@ def exu_output():
     import exudyn
 
     return exudyn.OutputVariableType
+
+
+def test_solver_failure_is_a_status_with_data(params):
+    # Newton tolerances far below round-off cannot be met: Exudyn raises SolverError during the
+    # settling; simulate returns it as SOLVER_FAILED with the samples recorded up to then.
+    from multibody import SolverSettings
+
+    ts = simulate(
+        params,
+        TestPoint(60.0, 60.0, 0.0, 1.0),
+        20.0,
+        solver=SolverSettings(newton_rtol=1e-12, newton_atol=1e-14),
+    )
+    assert ts.status is RunStatus.SOLVER_FAILED
+    assert "SolverError" in ts.message and "settling" in ts.message
+    assert len(ts) > 10 and np.all(np.isfinite(ts.V))
