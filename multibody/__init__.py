@@ -10,7 +10,14 @@ y right, z down; the mapping from Exudyn's z-up, y-left frame is ``multibody._fr
 """
 
 from ._model import MultibodyModel, Pose
-from ._simulate import SolverSettings, TrimSettings, build_model, hand_pose, simulate
+from ._simulate import (
+    SolverSettings,
+    TrimSettings,
+    build_model,
+    hand_pose,
+    reduced_state,
+    simulate,
+)
 
 __all__ = [
     "MultibodyModel",
@@ -19,5 +26,6 @@ __all__ = [
     "TrimSettings",
     "build_model",
     "hand_pose",
+    "reduced_state",
     "simulate",
 ]

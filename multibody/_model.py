@@ -15,11 +15,14 @@ Structure (exudyn_notes §1; frames in ``_frames``):
 * **Tyres**: an ``ObjectConnectorRigidBodySpringDamper`` from a contact marker on each piston (R
   below the axle) to the ground origin, whose user function computes the deflection and slip of
   that point from the connector's own kinematics (``_contact``) and the reduced model's tyre laws.
+  The force is shifted (by a moment) to the reduced model's contact point, R - δ below the axle.
 * **Aerodynamics, fin and tail**: one more rigid-body connector from the fuselage CG to ground,
   returning body-axis force and moment from the reduced model's aerodynamic law.
 * **Thrust**: a body-fixed ``LoadForceVector`` on the thrust line; its magnitude is set by
   :meth:`MultibodyModel.set_thrust` (the trim lives in ``_simulate``).
 * Gravity on every body.
+* **User functions** call :mod:`reduced_model.laws` from Python, or, per kind (oleo, airframe,
+  tyre), are recorded as Exudyn symbolic C++ expressions of the same laws (``_symbolic``).
 
 Nothing in here holds a parameter value: all numbers come from :class:`AircraftParameters`.
 """

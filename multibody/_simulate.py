@@ -470,6 +470,18 @@ def recorded_timeseries(
 # ---------------------------------------------------------------------------------------------
 # Public entry points
 # ---------------------------------------------------------------------------------------------
+def reduced_state(ts: TimeSeries, index: int = -2) -> np.ndarray:
+    """The reduced model's 12-state vector (``REDUCED_STATES`` order) at one sample of a run.
+
+    For seeding ``GroundModel.equilibrium`` from a multibody end state. The default index -2
+    skips Exudyn's possibly partial last sample (exudyn_notes §5, item 11).
+    """
+    from reduced_model.model import REDUCED_STATES
+
+    names = {"Z_g": "Z"}  # the one state whose channel name differs
+    return np.array([float(ts.channel(names.get(n, n))[index]) for n in REDUCED_STATES])
+
+
 def build_model(
     params: AircraftParameters,
     test_point: TestPoint,

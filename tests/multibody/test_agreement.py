@@ -24,10 +24,10 @@ import pytest
 
 pytest.importorskip("exudyn")
 
-from multibody import simulate
+from multibody import reduced_state, simulate
 from reduced_model import default_parameters
 from reduced_model.model import REDUCED_STATES, GroundModel
-from reduced_model.timeseries import TestPoint, TimeSeries, classify
+from reduced_model.timeseries import TestPoint, classify
 
 POINTS = {
     "slow": TestPoint(60.0, 12.0, 0.1, 2.0, label="slow"),
@@ -36,16 +36,11 @@ POINTS = {
 }
 
 
-def _reduced_state(ts: TimeSeries, i: int = -2) -> np.ndarray:
-    names = {"Z_g": "Z"}  # the multibody channel of the reduced state Z_g
-    return np.array([float(ts.channel(names.get(n, n))[i]) for n in REDUCED_STATES])
-
-
 def _compare(params, point: TestPoint):
     ts = simulate(params, point, 400.0)
     outcome = classify(ts)
     gm = GroundModel(params.replace(V0=point.V0))
-    eq = gm.equilibrium(_reduced_state(ts), steer_angle=point.steer_angle)
+    eq = gm.equilibrium(reduced_state(ts), steer_angle=point.steer_angle)
     out = gm.outputs(eq.x, steer_angle=point.steer_angle)
     return ts, outcome, eq, out
 
@@ -92,7 +87,7 @@ def test_differences_come_from_the_piston_masses():
     for key, p in (("base", base), ("light", light)):
         ts = simulate(p, point, 400.0)
         gm = GroundModel(base.replace(V0=point.V0))
-        eq = gm.equilibrium(_reduced_state(ts), steer_angle=point.steer_angle)
+        eq = gm.equilibrium(reduced_state(ts), steer_angle=point.steer_angle)
         out = gm.outputs(eq.x, steer_angle=point.steer_angle)
         errors[key] = (
             abs(ts.V[-2] / float(out["V"]) - 1.0),
@@ -122,3 +117,12 @@ def test_transient_follows_the_reduced_model():
     for c, bound in bounds.items():
         diff = np.interp(t, red.t, red.channel(c)) - mb.channel(c)[: t.size]
         assert np.max(np.abs(diff)) < bound, (c, np.max(np.abs(diff)))
+
+
+def test_reduced_state_maps_the_channels():
+    ts = simulate(default_parameters(), TestPoint(30.0, 30.0, 0.0), 3.0, early_stop=False)
+    x = reduced_state(ts, index=0)
+    assert x.shape == (len(REDUCED_STATES),)
+    assert x[REDUCED_STATES.index("u")] == pytest.approx(30.0, rel=1e-9)
+    assert x[REDUCED_STATES.index("Z_g")] == pytest.approx(-1.73, abs=0.03)  # CG height ~1.7 m
+    assert x[REDUCED_STATES.index("s_ml")] == pytest.approx(ts.s_ml[0])
