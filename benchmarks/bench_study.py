@@ -4,7 +4,8 @@ Run: ``.venv/bin/python benchmarks/bench_study.py [--params FILE] [--v0 77] [--o
 
 Prints, for the study at V0 (default parameters of the spec, spec_uav.toml, unless --params):
 the time of each stage of :func:`validation.study.steering_study` (trim, branch, cycles) with
-its work counters, the figures (Fig. 4, and Fig. 5 with its reduced-model time runs), and the
+its work counters, the 8 manoeuvres of the Fig. 4 regions (:func:`attractor_map`), the figures
+(Fig. 4, and Fig. 5 with its reduced-model time runs), and the
 total against the issue's budget (the whole study, two-parameter sets included, in <= 5 min).
 Baseline in the same run: the same branch with the engine's central-difference Jacobian
 instead of the model's exact complex-step one (the ratio is machine independent).
@@ -20,10 +21,12 @@ from pathlib import Path
 
 from continuation import Problem, continue_equilibria
 from reduced_model import REDUCED_STATES, load_parameters, spec_parameters, state_index
+from validation.cmd_continue import _attractor_thetas
 from validation.figures import final_motion_runs, plot_fig4, plot_fig5
 from validation.study import (
     DEFAULT_BRANCH_SETTINGS,
     DEFAULT_CYCLE_SETTINGS,
+    attractor_map,
     steering_problem,
     steering_study,
 )
@@ -67,10 +70,16 @@ def main() -> None:
                              f"{int(c.get('floquet_sweeps', 0))}; ")  # fmt: skip
         print(f"{st.name:<10} {st.wall_time:9.2f}  {st.status}; {work or st.message[:70]}")
 
+    t1 = time.perf_counter()
+    thetas = _attractor_thetas(study, 8) if len(study) else []
+    attractors = attractor_map(study, thetas) if thetas else ()
+    t_att = time.perf_counter() - t1
+    print(f"{'attractors':<10} {t_att:9.2f}  {len(attractors)} manoeuvres from V0: "
+          + ", ".join(f"{a.theta:.3g}->{a.attractor}" for a in attractors))  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         t1 = time.perf_counter()
-        plot_fig4(study, Path(tmp) / "fig4.png")
-        plot_fig4(study, Path(tmp) / "fig4_log.png", log_theta=True)
+        plot_fig4(study, Path(tmp) / "fig4.png", attractors=attractors)
+        plot_fig4(study, Path(tmp) / "fig4_log.png", log_theta=True, attractors=attractors)
         t_fig4 = time.perf_counter() - t1
         t1 = time.perf_counter()
         runs = final_motion_runs(study)
@@ -82,7 +91,7 @@ def main() -> None:
     print(f"{'fig5 runs':<10} {t_runs:9.2f}  {len(runs)} reduced-model runs: "
           + ", ".join(f"{r.kind} -> {r.outcome_kind}" for r in runs))  # fmt: skip
     print(f"{'fig5':<10} {t_fig5:9.2f}  PNG + SVG")
-    total = t_study + t_fig4 + t_runs + t_fig5
+    total = t_study + t_att + t_fig4 + t_runs + t_fig5
     print(f"{'total':<10} {total:9.2f}  ({100 * total / BUDGET_S:.0f} % of the {BUDGET_S:g} s "
           "budget of the whole study, two-parameter sets not included)")  # fmt: skip
 
