@@ -190,18 +190,22 @@ def structure_at(
         ``V_min``, ``trim_loads`` ([P_n, P_m each] [N]), ``nose_share`` (of the total
         tyre load), ``trim_strokes`` ([s_n, s_m] [m]), ``points`` (one dict per LP/HB in
         branch order: ``label``, ``kind``, ``theta``, ``V``, ``unstable`` = [before, after]
-        unstable eigenvalue counts, ``converged``, ``artefact``, and for HB ``omega``
+        unstable eigenvalue counts, ``converged``, ``artefact``, ``x`` (the located reduced
+        state), ``index`` (branch point before it), and for HB ``omega``
         [rad/s], ``l1``, ``mode``, ``share_uvr``), ``segments`` (``label``,
         ``theta`` and ``V`` at both ends, ``stability`` ``"stable"``/``"unstable"``/
         ``"mixed"``, ``n_unstable`` = [min, max]) and ``order`` (e.g. ``"L1-LP1-L2"``).
         Folds within 2e-3 rad of π/2 are flagged ``artefact`` (the ±90° slip reflection of
-        model_spec §11) and take no part in segments, labels or order.
+        model_spec §11) and take no part in segments, labels or order. ``curve`` holds the
+        branch itself: ``theta``, ``V``, ``beta`` (sideslip atan2(v, u) [rad]) and
+        ``n_unstable`` per point, as lists.
     """
     t0 = time.perf_counter()
     out: dict[str, Any] = {
         "V0": float(V0), "status": "ok", "message": "", "thrust": math.nan,
         "branch_status": "", "n_points": 0, "wall_time": 0.0, "theta_end": math.nan,
         "V_end": math.nan, "V_min": math.nan, "points": [], "segments": [], "order": "",
+        "curve": {"theta": [], "V": [], "n_unstable": [], "beta": []},
     }  # fmt: skip
     pV = params.replace(V0=float(V0), steer_angle=0.0)
     trim_note = ""
@@ -242,6 +246,10 @@ def structure_at(
     out["V_min"] = float(V.min())
     n_unst = np.sum(br.eigenvalues.real > _UNSTABLE_TOL, axis=1)
     stable = n_unst == 0
+    out["curve"] = {
+        "theta": theta.tolist(), "V": V.tolist(), "n_unstable": n_unst.tolist(),
+        "beta": np.arctan2(br.x[:, _V], br.x[:, _U]).tolist(),
+    }  # fmt: skip
 
     pts: list[dict[str, Any]] = []
     for sp in br.special_points:
@@ -253,6 +261,7 @@ def structure_at(
             "unstable": [int(n_unst[sp.index]), int(n_unst[min(sp.index + 1, len(br) - 1)])],
             "converged": bool(sp.converged), "index": int(sp.index),
             "artefact": bool(sp.kind == "LP" and th > _HALF_PI - _ARTEFACT_DTHETA),
+            "x": [float(v) for v in sp.x],
         }  # fmt: skip
         if sp.kind == "HB":
             d["omega"] = float(sp.data.get("omega", math.nan))

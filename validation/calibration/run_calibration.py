@@ -24,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from reduced_model import AircraftParameters, spec_parameters
+from reduced_model import AircraftParameters, GroundModel, TrimError, spec_parameters
 from reduced_model.parameters import SPEC_PARAMETER_FILE
 from validation.calibration import (
     TREND_TARGETS,
@@ -32,6 +32,7 @@ from validation.calibration import (
     score_structure,
     score_trend,
     structure_at,
+    trim_by_continuation,
 )
 
 HERE = Path(__file__).resolve().parent
@@ -58,7 +59,19 @@ I1: dict[str, float] = {
 Z3 = {**I1, "C_m0": 0.12, "P0_n": 0.6e6, "k_r": 1.0, "C_nb": -0.07, "tyre_n_floor": 0.47}
 Y2 = {**I1, "C_m0": 0.10, "P0_n": 0.7e6, "tyre_n_floor": 0.45, "k_r": 1.0, "C_nb": -0.05}
 
-CANDIDATES: dict[str, dict[str, float]] = {"spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2}
+# Candidates of this calibration (validation/calibration, issue 5), measured in docs/calibration.md
+# B1: Z3 with a weaker elevator moment and a larger fin and drag (widens the V0 window upward)
+B1 = {**Z3, "C_m0": 0.06, "k_r": 1.75, "C_D0": 0.052}
+# B2: B1 with main tyres peaking at a slightly larger slip (LP4 into 0.55-0.6, l1 < 0 at 77)
+B2 = {**B1, "tyre_m_kb": 0.8}
+# B3: B2 with slightly more drag (moves the V0 window of the Fig. 4 structure down to 72-82)
+B3 = {**B2, "C_D0": 0.054}
+# C1: B3 with a slightly higher nose sliding floor (LP4 into 0.55-0.6 at 77 m/s)
+C1 = {**B3, "tyre_n_floor": 0.51}
+
+CANDIDATES: dict[str, dict[str, float]] = {
+    "spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2, "B1": B1, "B2": B2, "B3": B3, "C1": C1,
+}  # fmt: skip
 
 
 def candidate_params(changes: dict[str, float]) -> AircraftParameters:
@@ -100,8 +113,31 @@ def run(
             "structures": sts,
             "score77": score_structure(st77) if st77 and st77["status"] != "error" else None,
             "trend": score_trend({v: s for v, s in sts.items() if s["status"] != "error"}),
+            "trim": trim_check(cands[n]),
         }
     return out
+
+
+TRIM_SPEEDS = (20.0, 45.0, 77.0, 90.0, 110.0, 125.0)
+
+
+def trim_check(changes: dict[str, float]) -> list[dict[str, Any]]:
+    """Straight-run trim (with the thrust-continuation fallback) across the paper's V0 range."""
+    p = candidate_params(changes)
+    rows = []
+    for V0 in TRIM_SPEEDS:
+        try:
+            try:
+                tr = GroundModel(p).trim_straight(V0)
+                x, T = tr.x, tr.thrust
+            except TrimError:
+                x, T, _ = trim_by_continuation(p.replace(V0=V0), V0)
+            out = GroundModel(p.replace(V0=V0), thrust=T).outputs(x, ("P_n", "P_ml"))
+            rows.append({"V0": V0, "ok": True, "thrust": float(T), "P_n": float(out["P_n"]),
+                         "P_m": float(out["P_ml"]), "s_n": float(x[9])})  # fmt: skip
+        except TrimError as exc:
+            rows.append({"V0": V0, "ok": False, "message": str(exc)})
+    return rows
 
 
 def _fmt_points(st: dict[str, Any]) -> str:
@@ -151,6 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     for n, r in out.items():
         print(f"== {n}   score77={r['score77'] and round(r['score77']['total'], 2)} "
               f"trend={r['trend']['total']:.1f}")  # fmt: skip
+        tr = ", ".join(
+            f"{t['V0']:g}:{t['P_n'] / 1e3:.2f}kN" if t["ok"] else f"{t['V0']:g}:FAIL"
+            for t in r["trim"]
+        )
+        print(f"  trim nose load {tr}")
         for V0 in speeds:
             st = r["structures"][V0]
             cls = classify_structure(st) if st["status"] != "error" else "error"
