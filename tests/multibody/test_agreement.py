@@ -7,7 +7,7 @@ V0). The two formulations differ on purpose in the unsprung piston masses (``m_p
 not the strut, so the strokes, the ride height and the roll stiffness differ slightly. The last
 test shows that the differences shrink when those masses are made small.
 
-Points (default parameter set; see the report for the reasons):
+Points (the pinned parameter set of ``data/multibody_uav.toml``, a copy of the shipped defaults):
 
 * ``slow``: V0 = 60 m/s, θ = 0.1 rad, released at 12 m/s: settles on the slow, small-radius branch.
   Released at 60 m/s the same step spins both models into a ground loop (no steady turn).
@@ -24,8 +24,9 @@ import pytest
 
 pytest.importorskip("exudyn")
 
+from multibody_params import pinned_parameters
+
 from multibody import reduced_state, simulate
-from reduced_model import default_parameters
 from reduced_model.model import REDUCED_STATES, GroundModel
 from reduced_model.timeseries import TestPoint, classify
 
@@ -47,7 +48,7 @@ def _compare(params, point: TestPoint):
 
 @pytest.fixture(scope="module")
 def results():
-    params = default_parameters()
+    params = pinned_parameters()
     return {name: _compare(params, point) for name, point in POINTS.items()}
 
 
@@ -73,14 +74,14 @@ def test_released_fast_the_step_ends_in_a_ground_loop():
     # The brief's V0 = 60 m/s, 0.1 rad step from the 60 m/s straight run: the inner main wheel
     # lifts within about a second (the reduced model does the same), so no steady turn exists
     # on that path; the run is a LIFTOFF failure with the data up to it.
-    ts = simulate(default_parameters(), TestPoint(60.0, 60.0, 0.1, 2.0), 400.0)
+    ts = simulate(pinned_parameters(), TestPoint(60.0, 60.0, 0.1, 2.0), 400.0)
     assert ts.status.label == "liftoff"
     assert ts.P_mr[-1] < 1.0 and ts.t[-1] < 5.0
 
 
 def test_differences_come_from_the_piston_masses():
     # Ten times lighter pistons: the multibody turn moves toward the reduced equilibrium.
-    base = default_parameters()
+    base = pinned_parameters()
     light = base.replace(m_piston_n=0.1 * base.m_piston_n, m_piston_m=0.1 * base.m_piston_m)
     point = POINTS["slow"]
     errors = {}
@@ -106,7 +107,7 @@ def test_transient_follows_the_reduced_model():
     # ten times lighter pistons).
     from reduced_model.simulate import simulate_test_point
 
-    p = default_parameters()
+    p = pinned_parameters()
     tp = TestPoint(20.0, 20.0, 0.02, 2.0)
     red = simulate_test_point(p, tp, 60.0)
     mb = simulate(p, tp, 60.0, early_stop=False)
@@ -120,7 +121,7 @@ def test_transient_follows_the_reduced_model():
 
 
 def test_reduced_state_maps_the_channels():
-    ts = simulate(default_parameters(), TestPoint(30.0, 30.0, 0.0), 3.0, early_stop=False)
+    ts = simulate(pinned_parameters(), TestPoint(30.0, 30.0, 0.0), 3.0, early_stop=False)
     x = reduced_state(ts, index=0)
     assert x.shape == (len(REDUCED_STATES),)
     assert x[REDUCED_STATES.index("u")] == pytest.approx(30.0, rel=1e-9)

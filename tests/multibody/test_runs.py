@@ -15,9 +15,10 @@ import pytest
 
 pytest.importorskip("exudyn")
 
+from multibody_params import pinned_parameters
+
 from multibody import simulate
 from multibody._laws import Laws
-from reduced_model import default_parameters
 from reduced_model.model import GroundModel
 from reduced_model.simulate import SimulationLimits
 from reduced_model.timeseries import RunStatus, TestPoint, classify
@@ -25,7 +26,7 @@ from reduced_model.timeseries import RunStatus, TestPoint, classify
 
 @pytest.fixture(scope="module")
 def params():
-    return default_parameters()
+    return pinned_parameters()
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +101,7 @@ def test_signs_of_a_right_turn(mirror_pair):
     assert np.all(ts.s_ml[end] > ts.s_mr[end])
     # Near-kinematic turn at 20 m/s: radius within 20 % of wheelbase / tan(steer).
     radius = ts.V[-2] / ts.r[-2]
-    p = default_parameters()
+    p = pinned_parameters()
     assert radius == pytest.approx((p.a_n + p.a_m) / math.tan(0.02), rel=0.2)
 
 
@@ -137,7 +138,7 @@ def test_bearing_friction_reads_the_tyre_force():
     from multibody._model import _oleo_function
     from reduced_model import laws as L
 
-    p = default_parameters().replace(mu_c=0.1)
+    p = pinned_parameters().replace(mu_c=0.1)
     model = build_model(p, TestPoint(30.0, 30.0, 0.2), symbolic=False)
     mbs = model._mbs
     g = "ml"
