@@ -16,8 +16,9 @@
    e.g. a complex pair). Every operation is an orthogonal transformation of one factor, so the
    multipliers are those of slightly perturbed factors ``M_j + E_j`` with
    ``||E_j|| ~ eps ||M_j||`` — the periodic Schur decomposition's backward stability, obtained
-   here by unshifted iteration, which converges quickly because a cluster boundary is only
-   declared where the moduli differ (clusters of similar modulus are solved as blocks).
+   here by unshifted iteration, which converges quickly because splits are only required
+   where the moduli differ by more than 1e3 (clusters spanning less than 1e8 are solved as
+   dense blocks, accurate relative to their largest member).
 """
 
 from __future__ import annotations
@@ -31,9 +32,10 @@ from ._colloc import Collocation
 # A boundary between two groups of multipliers is accepted once the orthogonal factor W
 # couples them by less than this (a perturbation of one factor of the product, see below).
 _COUPLING_TOL = 1e-12
-# Boundaries whose modulus ratio exceeds this must converge before the iteration stops;
-# closer ones may stay inside a cluster (solved as a small dense block).
-_SEPARATION = np.log(10.0)
+# Splits whose modulus ratio exceeds this must converge before the iteration stops; closer
+# ones may stay inside a cluster (solved as a small dense block) of span at most _CLUSTER_SPAN.
+_SEPARATION = np.log(1e3)
+_CLUSTER_SPAN = np.log(1e8)
 _MAX_SWEEPS = 60
 # Plain product when prod ||M_j||_F <= 1e4 (errors ~ K eps 1e4 ~ 1e-10).
 _LOG_PLAIN_PRODUCT = np.log(1e4)
@@ -164,18 +166,29 @@ def _converged_boundaries(W: np.ndarray, logd: np.ndarray) -> np.ndarray:
 
 
 def _all_separated_converged(ok: np.ndarray, logd: np.ndarray) -> bool:
-    """Every split that looks separated (moduli ratio > 10) has converged.
+    """Whether the converged splits leave only clusters that a dense eigensolver handles.
 
-    Splits among multipliers that are all negligible (below ``_NEGLIGIBLE`` in modulus) are
-    exempt: their values do not matter for stability or detection, and stiff problems have
-    many of them whose subspaces converge slowly in floating point.
+    Required: the ordering by modulus has settled; every split between multipliers of
+    moduli ratio above 1e3 has converged (those converge at least 1e3 times per sweep); and
+    each cluster between converged splits spans at most 1e8 in modulus, so its dense block
+    gives each of its multipliers to ~1e-8 of the cluster's largest. Multipliers below
+    ``_NEGLIGIBLE`` only need to come out negligible: splits and spans below it are ignored
+    (stiff problems have many such modes, whose subspaces converge slowly in floating point).
     """
-    if np.any(np.diff(logd) > _SEPARATION):
-        return False  # the ordering by modulus has not settled yet
-    for b in range(1, logd.size):
+    n = logd.size
+    rise = np.diff(logd) > _SEPARATION
+    if np.any(rise & (logd[1:] >= _LOG_NEGLIGIBLE)):
+        return False  # the ordering by modulus has not settled yet (above negligible)
+    for b in range(1, n):
         if np.min(logd[:b]) < _LOG_NEGLIGIBLE:
             break
         if np.min(logd[:b]) - np.max(logd[b:]) > _SEPARATION and not ok[b]:
+            return False
+    cuts = [0, *[b for b in range(1, n) if ok[b]], n]
+    for a, b in itertools.pairwise(cuts):
+        top = np.max(logd[a:b])
+        bottom = max(np.min(logd[a:b]), _LOG_NEGLIGIBLE)
+        if top - bottom > _CLUSTER_SPAN:
             return False
     return True
 
