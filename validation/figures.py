@@ -167,10 +167,13 @@ def plot_fig4(
     for fam in study.cycles:
         if len(fam) == 0:
             continue
+        unstable = fam.stability_known & ~fam.stable
+        unknown = ~fam.stability_known
         for ys in (fam.V_min, fam.V_max):
             ax.plot(fam.theta, ys, "-", color="#7b3294", lw=1.0, zorder=2)
             ax.scatter(fam.theta[fam.stable], ys[fam.stable], s=6, color="#7b3294", zorder=2)
-            ax.scatter(fam.theta[~fam.stable], ys[~fam.stable], s=6, facecolors="none",
+            ax.scatter(fam.theta[unknown], ys[unknown], s=6, marker="x", color="0.5", zorder=2)
+            ax.scatter(fam.theta[unstable], ys[unstable], s=6, facecolors="none",
                        edgecolors="#7b3294", zorder=2)  # fmt: skip
     marker = {"LP": ("o", "#d7191c"), "HB": ("s", "#2c7bb6"), "BP": ("^", "#1a9641")}
     for sp in study.special_points:
@@ -201,7 +204,8 @@ def plot_fig4(
     ax.plot([], [], "k-", lw=1.6, label="stable steady turn")
     ax.plot([], [], "k--", lw=1.1, label="unstable steady turn")
     if any(len(f) for f in study.cycles):
-        ax.plot([], [], "-", color="#7b3294", label="limit cycle V min/max (• stable)")
+        cyc_label = "limit cycle V min/max\n(• stable, ○ unstable, × untrusted multipliers)"
+        ax.plot([], [], "-", color="#7b3294", label=cyc_label)
     present = {kind for _, _, kind in regions}
     for kind, colour in _REGION_COLOURS.items():
         if kind in present:

@@ -318,15 +318,20 @@ class CycleFamily:
     """The periodic orbits born at one steering Hopf point.
 
     Per orbit ``k`` (arrays of the family's length): ``theta`` [rad], ``period`` [s],
-    ``stable`` (Floquet), and min/max/mean over the orbit (time averages) of ``V`` [m/s],
-    ``beta`` [deg] and ``r`` [rad/s]. ``branch`` is the engine's :class:`CycleBranch` (orbit
-    states through ``branch.orbit(k)``); ``status``/``message`` say why the family ended.
+    ``n_unstable`` (nontrivial Floquet multipliers outside the unit circle; -1 when the engine
+    does not trust its multipliers, i.e. the trivial one is off 1 by more than 1e-3, which
+    happens on the long near-canard orbits), ``stable`` (``n_unstable == 0``; false when
+    unknown, see :attr:`stability_known`), and min/max/mean over the orbit (time averages) of
+    ``V`` [m/s], ``beta`` [deg] and ``r`` [rad/s]. ``branch`` is the engine's
+    :class:`CycleBranch` (orbit states through ``branch.orbit(k)``); ``status``/``message`` say
+    why the family ended.
     """
 
     hopf_label: str
     branch: CycleBranch | None
     theta: np.ndarray
     period: np.ndarray
+    n_unstable: np.ndarray
     stable: np.ndarray
     V_min: np.ndarray
     V_max: np.ndarray
@@ -351,9 +356,22 @@ class CycleFamily:
         s = np.array(self.stable, dtype=bool)
         s.setflags(write=False)
         object.__setattr__(self, "stable", s)
+        n = np.array(self.n_unstable, dtype=int)
+        n.setflags(write=False)
+        object.__setattr__(self, "n_unstable", n)
 
     def __len__(self) -> int:
         return self.theta.size
+
+    @property
+    def stability_known(self) -> np.ndarray:
+        """Per orbit, whether the Floquet multipliers were trusted (``n_unstable >= 0``)."""
+        return self.n_unstable >= 0
+
+    def stability_label(self, k: int) -> str:
+        """``"stable"``, ``"unstable"`` or ``"unknown"`` for orbit ``k``."""
+        n = int(self.n_unstable[k])
+        return "unknown" if n < 0 else ("stable" if n == 0 else "unstable")
 
     def to_rows(self) -> list[dict[str, Any]]:
         """One plain row per orbit."""
@@ -366,6 +384,8 @@ class CycleFamily:
             row: dict[str, Any] = {"hopf": self.hopf_label}
             row.update({key: float(getattr(self, key)[k]) for key in keys})
             row["stable"] = bool(self.stable[k])
+            row["n_unstable"] = int(self.n_unstable[k])
+            row["stability"] = self.stability_label(k)
             rows.append(row)
         return rows
 
@@ -665,7 +685,8 @@ def _family(label: str, cb: CycleBranch | None, status: str, message: str) -> Cy
         branch=cb,
         theta=cb.param_values if cb is not None else np.empty(0),
         period=cb.period if cb is not None else np.empty(0),
-        stable=cb.stable if cb is not None else np.empty(0, dtype=bool),
+        n_unstable=cb.n_unstable_multipliers if cb is not None else np.empty(0, dtype=int),
+        stable=(cb.n_unstable_multipliers == 0) if cb is not None else np.empty(0, dtype=bool),
         V_min=cols[:, 0],
         V_max=cols[:, 1],
         V_mean=cols[:, 2],

@@ -153,6 +153,7 @@ def test_cycle_family_consistent_with_l1(study):
     (fam,) = study.cycles
     assert fam.hopf_label == "HB1" and len(fam) == 20
     assert fam.status == "ok"
+    assert np.all(fam.stability_known)
     # supercritical Hopf, equilibrium stable for theta > theta_HB: stable cycles for theta < it
     assert np.all(fam.theta < hb.theta + 1e-9)
     assert np.all(fam.stable[:10])
@@ -330,6 +331,11 @@ def test_full_study_with_figures(tmp_path):
     assert s.success
     (fam,) = s.cycles
     assert len(fam) >= 60
+    # the long near-canard orbits carry untrusted multipliers (n_unstable -1): a time run
+    # decides their stability
+    if not fam.stability_known[-1]:
+        c = confirm_cycle(s, fam, len(fam) - 1, n_periods=6.0)
+        assert c.confirmed, c.message
     runs = final_motion_runs(s)
     kinds = {r.kind: r for r in runs}
     assert set(kinds) == {"fast large circle", "slow small circle", "periodic"}
