@@ -17,8 +17,15 @@ Conventions
   ``∝ sqrt|lam - lam_H|``), on whichever side the cycles exist, so neither ``l1`` nor a guess
   of the side is needed.
 * Floquet multipliers: all ``n`` of them, including the trivial one (nearest to 1), sorted by
-  decreasing modulus. ``n_unstable_multipliers`` counts the nontrivial ones outside the unit
-  circle; ``stable`` is ``n_unstable_multipliers == 0``.
+  decreasing modulus (see :mod:`._colloc_floquet`). ``n_unstable_multipliers`` counts the
+  nontrivial ones outside the unit circle, -1 when unknown (not computed, or untrusted because
+  the trivial one is off 1 by more than 1e-3, as on near-homoclinic orbits); ``stable`` is
+  ``n_unstable_multipliers == 0``.
+* Special points (``SpecialPoint`` with ``bracket`` in arclength, ``converged``,
+  ``unstable_change``): LPC where the parameter component of the tangent changes sign, the
+  parameter really turns and a real multiplier crosses +1; PD where a real multiplier crosses
+  -1; NS where a complex pair crosses the unit circle; each located by regula falsi (Illinois)
+  on its test function along the arclength, every probe a corrected orbit.
 """
 
 from __future__ import annotations
