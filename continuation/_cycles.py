@@ -830,7 +830,14 @@ def _detect(
     # comes near 1, so no label is produced.
     if st.detect_folds and prev.v[-1] * new.v[-1] < 0.0:
         loc = _locate(solver, prev, new, lambda pt: pt.v[-1], multipliers, st)
-        lam_x = loc.u[-1]
+        if loc.converged:
+            lam_x = loc.u[-1]
+        else:
+            # Refinement failed: estimate the extreme from the end slopes (dlam/ds linear in
+            # between), so that the point is kept (marked unconverged) rather than dropped.
+            d0, d1, h = prev.v[-1], new.v[-1], new.s - prev.s
+            s_star = h * d0 / (d0 - d1)
+            lam_x = lam_prev + 0.5 * d0 * s_star
         noise = 100.0 * st.newton_tol * (1.0 + abs(lam_x))
         turn = (lam_x - lam_prev) * (lam_x - lam_new) > 0.0 and (
             max(abs(lam_x - lam_prev), abs(lam_x - lam_new)) > noise
