@@ -1,0 +1,1853 @@
+"""The A–H cross-validation harness (issue 6): predicted attractors against long time runs.
+
+Three witnesses per test point (an initial condition: straight run at ``V_init`` with the
+thrust trimmed at ``V0``, then a steering step to θ_l at ``t_step``):
+
+1. the **continuation prediction** from the one-parameter steering study
+   (:func:`validation.study.steering_study`): the stable steady turn of a branch segment (its
+   equilibrium V, r, β, refined by Newton at the point's θ_l, with the reduced Jacobian's
+   eigenvalues), or the stable limit cycle of a Hopf family (min/max of V, β, r and period);
+2. a **reduced-model time run** (:func:`reduced_model.simulate_test_point`);
+3. a **multibody run** (:func:`multibody.simulate`, several hundred seconds).
+
+Both runs are classified by the same :func:`reduced_model.classify` call (the options of
+:func:`classify_options`), and :func:`compare` turns the three into structured
+:class:`Check` records with tolerances (steady speed 0.5 %, yaw rate 1 %, sideslip 0.2°; cycle
+min/max of V and β 3 %, period 2 %; the kind and branch of the attractor). A dominant-mode
+check fits the slow modes of the approach to each steady turn (:func:`fit_modes`, a
+multi-channel matrix-pencil fit of damped exponentials) and compares them with the rightmost
+eigenvalues of the reduced Jacobian (5 %).
+
+How the attractor of an initial condition is predicted (:func:`predict`): at the point's θ_l
+all equilibria of the branch are collected and sorted by speed; equilibria with exactly one
+unstable eigenvalue, real (saddles), separate the basins in the (θ_l, V) projection of
+[Y21] Fig. 4 ("trajectories never cross the equilibrium curves"). The attractor predicted for
+``V_init`` is the single stable equilibrium, or stable cycle around an unstable focus, between
+the saddles that bracket ``V_init``. This is a projection heuristic; the reduced run is the
+judge, and :func:`choose_test_points` keeps only points where it agrees.
+
+Conventions: SI units, angles in radians (degrees in reports only). Library code: no printing,
+no files (``progress`` callbacks and :mod:`logging`); ``validation/report.py`` writes.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import time
+import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from reduced_model import (
+    AircraftParameters,
+    GroundModel,
+    Outcome,
+    OutcomeKind,
+    RunStatus,
+    TestPoint,
+    TimeSeries,
+    classify,
+    simulate_test_point,
+)
+
+__all__ = [
+    "CLASSIFY_OPTIONS",
+    "TOLERANCES",
+    "Check",
+    "Equilibrium",
+    "ModeFit",
+    "PointResult",
+    "PointsFileError",
+    "Prediction",
+    "ValidationPoint",
+    "ValidationResult",
+    "choose_test_points",
+    "classify_options",
+    "compare",
+    "equilibria_at",
+    "fit_modes",
+    "mode_checks",
+    "predict",
+    "read_points_file",
+    "run_point",
+    "validate",
+]
+
+log = logging.getLogger(__name__)
+
+# ---------------------------------------------------------------------------------------------
+# Tolerances and classification
+# ---------------------------------------------------------------------------------------------
+TOLERANCES: Mapping[str, tuple[float, float]] = MappingProxyType(
+    {
+        # name: (rtol, atol) with tolerance = rtol * |predicted| + atol, in the quantity's unit
+        "V": (5e-3, 0.0),  # steady speed 0.5 %
+        "r": (1e-2, 0.0),  # steady yaw rate 1 %
+        "beta": (0.0, math.radians(0.2)),  # steady sideslip 0.2 deg
+        "cycle": (3e-2, 0.0),  # cycle min and max of V and beta 3 % (see compare)
+        "period": (2e-2, 0.0),  # cycle period 2 %
+        "mode": (5e-2, 0.0),  # dominant eigenvalue 5 % of |lambda|
+    }
+)
+"""Agreement tolerances of issue 6 (relative, absolute) per checked quantity."""
+
+CLASSIFY_OPTIONS: Mapping[str, Any] = MappingProxyType(
+    {
+        "window": 50.0,
+        # The fast steady turns approach their limit with time constants of ~100 s (the speed
+        # mode): a steady verdict at 1e-5 (classify's default) would need ~900 s runs. The
+        # verdict below leaves, for an exponential approach with a time constant up to 100 s,
+        # an offset of the window mean from the limit of at most ~2x the drift over the 50 s
+        # window: 2 * 2e-4 = 4e-4 relative, a tenth of the 0.5 % speed and a 25th of the 1 %
+        # yaw-rate tolerance; the sideslip floor 2e-5 rad is a 170th of 0.2 deg.
+        "steady_rtol": 2e-4,
+        "steady_atol": MappingProxyType({"V": 1e-4, "beta": 2e-5, "r": 1e-6}),
+    }
+)
+"""The classification options shared by every witness of every point (see :func:`classify`)."""
+
+DEFAULT_T_END = 600.0
+"""Longest time run [s]. Runs stop early once settled (the reduced run by its settled test with
+:data:`CLASSIFY_OPTIONS`; the multibody run is given the reduced run's settling time plus a
+margin, capped here)."""
+
+MULTIBODY_MARGIN = (1.25, 30.0)
+"""Multibody run length = factor * (reduced settling time) + offset [s], capped at t_end."""
+
+
+def classify_options(prediction: Prediction | None = None) -> dict[str, Any]:
+    """Classification options for a point: :data:`CLASSIFY_OPTIONS`, with a window of at least
+    4.6 predicted periods for a periodic prediction (the periodic test needs 4 maxima)."""
+    opts = dict(CLASSIFY_OPTIONS)
+    opts["steady_atol"] = dict(CLASSIFY_OPTIONS["steady_atol"])
+    if prediction is not None and prediction.kind == "periodic":
+        T = prediction.values.get("period", math.nan)
+        if math.isfinite(T):
+            opts["window"] = max(float(opts["window"]), 4.6 * T)
+    return opts
+
+
+def _classify(ts: TimeSeries, prediction: Prediction | None) -> Outcome:
+    opts = classify_options(prediction)
+    window = opts.pop("window")
+    return classify(ts, window, **opts)
+
+
+# ---------------------------------------------------------------------------------------------
+# Records
+# ---------------------------------------------------------------------------------------------
+def _ro(a: Any, dtype: Any = float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """One steady turn of the branch at a steering angle (Newton-refined).
+
+    ``segment`` is the study's segment label (``"L1"``); ``x`` the 12 reduced states;
+    ``eigenvalues`` of the reduced Jacobian, by decreasing real part; ``V`` [m/s], ``r``
+    [rad/s], ``beta`` [rad]; ``n_unstable`` eigenvalues with positive real part, ``saddle``
+    when that is exactly one real eigenvalue (a basin boundary in the V projection).
+    """
+
+    segment: str
+    theta: float
+    x: np.ndarray
+    eigenvalues: np.ndarray
+    V: float
+    r: float
+    beta: float
+    n_unstable: int
+    saddle: bool
+    converged: bool
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", _ro(self.x))
+        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+
+    @property
+    def stable(self) -> bool:
+        return self.converged and self.n_unstable == 0
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What continuation predicts for a test point.
+
+    ``kind`` is ``"steady"`` or ``"periodic"``; ``region`` the segment (``"L1"``) or cycle
+    family (``"C(HB1)"``) label; ``values``: steady ``V`` [m/s], ``r`` [rad/s], ``beta`` [rad];
+    periodic ``V_min``, ``V_max`` [m/s], ``beta_min``, ``beta_max`` [rad], ``r_min``, ``r_max``
+    [rad/s], ``period`` [s]. ``eigenvalues`` (steady): the reduced Jacobian's, by decreasing
+    real part. ``note`` says how it was obtained.
+    """
+
+    kind: str
+    region: str
+    theta: float
+    values: Mapping[str, float]
+    eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("steady", "periodic"):
+            raise ValueError(f"Prediction.kind must be 'steady' or 'periodic', got {self.kind!r}")
+        object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
+        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # read-only mappings do not pickle; worker processes receive plain copies
+        return (
+            Prediction,
+            (
+                self.kind,
+                self.region,
+                self.theta,
+                dict(self.values),
+                np.array(self.eigenvalues),
+                self.note,
+            ),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        ev = self.eigenvalues[:4]
+        return {
+            "kind": self.kind,
+            "region": self.region,
+            "theta": self.theta,
+            "values": dict(self.values),
+            "rightmost_eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
+            "note": self.note,
+        }
+
+
+@dataclass(frozen=True)
+class ValidationPoint:
+    """A test point of the harness: an initial condition with its prediction.
+
+    Attributes
+    ----------
+    name : str
+        ``"A"`` ... ``"H"`` for chosen points, the user's name otherwise.
+    steer_angle : float
+        θ_l after the step [rad], in [0, π/2].
+    V_init : float
+        Initial straight-run speed [m/s], > 0.
+    V0 : float
+        Speed whose straight-run trim sets the constant thrust [m/s].
+    t_step : float
+        Time of the steering step [s].
+    prediction : Prediction or None
+        None when continuation gives no unambiguous attractor for it (user points).
+    origin : str
+        ``"chosen"`` or ``"user"``.
+    note : str
+        Why it was placed there, or why it has no prediction.
+    """
+
+    name: str
+    steer_angle: float
+    V_init: float
+    V0: float = 77.0
+    t_step: float = 2.0
+    prediction: Prediction | None = None
+    origin: str = "chosen"
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        TestPoint(self.V0, self.V_init, self.steer_angle, self.t_step, self.name)  # validates
+        if not 0.0 <= self.steer_angle <= math.pi / 2:
+            raise PointsFileError(
+                f"point {self.name!r}: steer_angle = {self.steer_angle!r} outside [0, pi/2] rad"
+            )
+
+    def test_point(self) -> TestPoint:
+        return TestPoint(self.V0, self.V_init, self.steer_angle, self.t_step, self.name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "steer_angle": self.steer_angle,
+            "V_init": self.V_init,
+            "V0": self.V0,
+            "t_step": self.t_step,
+            "origin": self.origin,
+            "note": self.note,
+            "prediction": None if self.prediction is None else self.prediction.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class Check:
+    """One agreement check: predicted value against the reduced and multibody runs.
+
+    ``tolerance = rtol * |predicted| + atol`` in the quantity's ``unit``; ``scaled_error`` is
+    the larger of ``|reduced - predicted| / tolerance`` and ``|multibody - predicted| /
+    tolerance`` (each also kept); ``passed`` when both are <= 1. Categorical checks (the kind
+    and branch of the attractor) hold a descriptive ``predicted``/``reduced``/``multibody``
+    text and a scaled error ``d_pred / d_other`` (speed distance to the predicted equilibrium
+    over the distance to the nearest other one; < 1 means "nearest is the predicted one"), or
+    NaN when the kinds differ.
+    """
+
+    name: str
+    predicted: float | str
+    reduced: float | str
+    multibody: float | str
+    tolerance: float
+    rtol: float
+    atol: float
+    unit: str
+    scaled_error_reduced: float
+    scaled_error_multibody: float
+    passed: bool
+    note: str = ""
+
+    @property
+    def scaled_error(self) -> float:
+        vals = [self.scaled_error_reduced, self.scaled_error_multibody]
+        if any(math.isnan(v) for v in vals):
+            return math.nan
+        return max(vals)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "predicted": self.predicted,
+            "reduced": self.reduced,
+            "multibody": self.multibody,
+            "tolerance": self.tolerance,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "unit": self.unit,
+            "scaled_error": self.scaled_error,
+            "scaled_error_reduced": self.scaled_error_reduced,
+            "scaled_error_multibody": self.scaled_error_multibody,
+            "passed": self.passed,
+            "note": self.note,
+        }
+
+
+@dataclass(frozen=True)
+class ModeFit:
+    """Damped exponentials fitted to the approach of a run to its steady turn.
+
+    ``eigenvalues`` [1/s] (complex, one per conjugate pair with ω >= 0, by decreasing real
+    part) fitted on ``window`` [s]; ``residual`` the relative rms misfit; ``message`` when the
+    fit was not possible.
+    """
+
+    source: str
+    window: tuple[float, float]
+    eigenvalues: np.ndarray
+    residual: float
+    ok: bool
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "window": list(self.window),
+            "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
+            "residual": self.residual,
+            "ok": self.ok,
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """Everything the harness found for one point (immutable; runs kept for the figures)."""
+
+    point: ValidationPoint
+    reduced: Outcome | None
+    multibody: Outcome | None
+    checks: tuple[Check, ...]
+    reduced_run: TimeSeries | None = field(default=None, repr=False)
+    multibody_run: TimeSeries | None = field(default=None, repr=False)
+    mode_fits: tuple[ModeFit, ...] = ()
+    status: str = "ok"
+    reason: str = ""
+    wall_time: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "checks", tuple(self.checks))
+        object.__setattr__(self, "mode_fits", tuple(self.mode_fits))
+        object.__setattr__(self, "wall_time", MappingProxyType(dict(self.wall_time)))
+
+    @property
+    def passed(self) -> bool:
+        return self.status == "ok" and bool(self.checks) and all(c.passed for c in self.checks)
+
+    def to_dict(self) -> dict[str, Any]:
+        p = self.point
+        return {
+            "name": p.name,
+            "theta": p.steer_angle,
+            "V_init": p.V_init,
+            "V0": p.V0,
+            "t_step": p.t_step,
+            "origin": p.origin,
+            "note": p.note,
+            "status": self.status,
+            "reason": self.reason,
+            "passed": self.passed,
+            "predicted": _prediction_outcome(p.prediction),
+            "reduced": _outcome_dict(self.reduced, self.reduced_run),
+            "multibody": _outcome_dict(self.multibody, self.multibody_run),
+            "checks": [c.to_dict() for c in self.checks],
+            "mode_fits": [m.to_dict() for m in self.mode_fits],
+            "wall_time": dict(self.wall_time),
+        }
+
+
+def _prediction_outcome(pred: Prediction | None) -> dict[str, Any] | None:
+    if pred is None:
+        return None
+    d = pred.to_dict()
+    d.update(d.pop("values"))
+    return d
+
+
+def _outcome_dict(o: Outcome | None, ts: TimeSeries | None) -> dict[str, Any] | None:
+    if o is None:
+        return None
+    d: dict[str, Any] = {"kind": str(o.kind), "message": o.message, "status": o.status.label}
+    if o.kind == OutcomeKind.STEADY or o.kind == OutcomeKind.TRANSIENT:
+        d.update({k: o.mean.get(k, math.nan) for k in ("V", "r", "beta")})
+    if o.kind == OutcomeKind.PERIODIC:
+        for k in ("V", "beta", "r"):
+            d[f"{k}_min"] = o.minimum.get(k, math.nan)
+            d[f"{k}_max"] = o.maximum.get(k, math.nan)
+        d["period"] = o.period
+    if ts is not None:
+        d["t_end"] = float(ts.t[-1]) if len(ts) else math.nan
+        d["run_status"] = ts.status.label
+        d["run_message"] = ts.message
+    return d
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """The whole validation: the study, the points and their results, timings."""
+
+    study: Any = field(repr=False)
+    points: tuple[ValidationPoint, ...]
+    results: tuple[PointResult, ...]
+    mode_summary: tuple[Check, ...] = ()
+    notes: tuple[str, ...] = ()
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "timings", MappingProxyType(dict(self.timings)))
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.results) and all(c.passed for c in self.mode_summary)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "passed": self.passed,
+            "points": [r.to_dict() for r in self.results],
+            "mode_summary": [c.to_dict() for c in self.mode_summary],
+            "notes": list(self.notes),
+            "timings": dict(self.timings),
+        }
+
+
+class PointsFileError(ValueError):
+    """A bad user points file (one-line message naming the row, field and value)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# The diagram: equilibria and cycles at a steering angle
+# ---------------------------------------------------------------------------------------------
+def _model(study: Any) -> GroundModel:
+    return GroundModel(study.params.replace(V0=float(study.V0)), thrust=float(study.thrust))
+
+
+def _refine(model: GroundModel, x_guess: np.ndarray, theta: float, segment: str) -> Equilibrium:
+    res = model.equilibrium(x_guess, thrust=model.thrust, steer_angle=float(theta))
+    ev = np.asarray(res.eigenvalues, dtype=complex)
+    pos = ev[ev.real > 1e-10]
+    saddle = pos.size == 1 and abs(pos[0].imag) <= 1e-9 * max(1.0, abs(pos[0].real))
+    x = np.asarray(res.x, dtype=float)
+    return Equilibrium(
+        segment=segment,
+        theta=float(theta),
+        x=x,
+        eigenvalues=ev,
+        V=float(math.hypot(x[0], x[1])),
+        r=float(x[5]),
+        beta=float(math.atan2(x[1], x[0])),
+        n_unstable=int(pos.size),
+        saddle=bool(saddle),
+        converged=bool(res.converged),
+    )
+
+
+def _segment_of(study: Any, i: int) -> str:
+    for s in study.segments:
+        if s.start <= i < s.stop:
+            return s.label
+    return "?"
+
+
+def equilibria_at(study: Any, theta: float, model: GroundModel | None = None) -> list[Equilibrium]:
+    """All equilibria of the study's branch at steering angle ``theta`` [rad], by speed.
+
+    Every crossing of ``theta`` by the branch is interpolated and refined by Newton at fixed
+    thrust (the study's trim); the eigenvalues are the reduced Jacobian's at the refined point.
+    """
+    model = _model(study) if model is None else model
+    th = np.asarray(study.theta)
+    d = th - theta
+    out: list[Equilibrium] = []
+    for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+        if d[i] == d[i + 1]:
+            continue
+        a = d[i] / (d[i] - d[i + 1])
+        x = (1 - a) * study.x[i] + a * study.x[i + 1]
+        seg = _segment_of(study, int(i) if a < 0.5 else int(i) + 1)
+        eq = _refine(model, x, theta, seg)
+        if any(abs(eq.V - o.V) < 1e-6 * max(1.0, eq.V) for o in out):
+            continue  # the same equilibrium reached from both sides of a branch point
+        out.append(eq)
+    out.sort(key=lambda e: e.V)
+    return out
+
+
+@dataclass(frozen=True)
+class _CycleAt:
+    family: str
+    hopf: str
+    values: dict[str, float]
+    V_mean: float
+
+
+def _cycles_at(study: Any, theta: float) -> list[_CycleAt]:
+    """Stable orbits of the study's cycle families at ``theta`` (interpolated in θ)."""
+    out = []
+    for fam in study.cycles:
+        th = np.asarray(fam.theta)
+        if th.size < 2:
+            continue
+        d = th - theta
+        for k in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+            if d[k] == d[k + 1] or not (fam.stable[k] and fam.stable[k + 1]):
+                continue
+            a = float(d[k] / (d[k] - d[k + 1]))
+
+            def lerp(arr: np.ndarray, k: int = int(k), a: float = a) -> float:
+                return float((1 - a) * arr[k] + a * arr[k + 1])
+
+            vals = {
+                "V_min": lerp(fam.V_min),
+                "V_max": lerp(fam.V_max),
+                "beta_min": math.radians(lerp(fam.beta_min)),  # the study keeps degrees
+                "beta_max": math.radians(lerp(fam.beta_max)),
+                "r_min": lerp(fam.r_min),
+                "r_max": lerp(fam.r_max),
+                "period": lerp(fam.period),
+            }
+            out.append(_CycleAt(f"C({fam.hopf_label})", fam.hopf_label, vals, lerp(fam.V_mean)))
+            break  # first stable crossing from the Hopf point: the family near its birth
+    return out
+
+
+def _hopf_segments(study: Any, hopf: str) -> set[str]:
+    return {s.label for s in study.segments if hopf in (s.left, s.right)}
+
+
+def predict(
+    study: Any, theta: float, V_init: float, model: GroundModel | None = None
+) -> tuple[Prediction | None, str]:
+    """The attractor continuation predicts for the initial condition (θ_l, V_init).
+
+    Returns ``(prediction, reason)``; ``prediction`` is None when the rule of the module
+    docstring gives no single attractor (several, or none, between the bracketing saddles).
+    """
+    model = _model(study) if model is None else model
+    eqs = equilibria_at(study, theta, model)
+    if not eqs:
+        return None, f"the branch does not reach theta = {theta:.6g} rad"
+    below = [e for e in eqs if e.saddle and e.V <= V_init]
+    above = [e for e in eqs if e.saddle and e.V > V_init]
+    lo = below[-1].V if below else -math.inf
+    hi = above[0].V if above else math.inf
+    inside = [e for e in eqs if lo < e.V < hi]
+    attractors: list[Prediction] = []
+    for e in inside:
+        if e.stable:
+            attractors.append(
+                Prediction(
+                    "steady",
+                    e.segment,
+                    theta,
+                    {"V": e.V, "r": e.r, "beta": e.beta},
+                    e.eigenvalues,
+                    note=f"stable equilibrium of {e.segment} (Newton-refined at theta)",
+                )
+            )
+    for c in _cycles_at(study, theta):
+        foci = [e for e in inside if e.segment in _hopf_segments(study, c.hopf) and not e.stable]
+        if foci:
+            attractors.append(
+                Prediction(
+                    "periodic",
+                    c.family,
+                    theta,
+                    c.values,
+                    note=f"stable cycle of the family from {c.hopf} (interpolated in theta)",
+                )
+            )
+    span = f"V in ({lo:.4g}, {hi:.4g}) m/s"
+    if len(attractors) == 1:
+        return attractors[0], f"single attractor for {span}"
+    if not attractors:
+        return None, f"no stable equilibrium or cycle for {span} at theta = {theta:.6g} rad"
+    names = ", ".join(a.region for a in attractors)
+    return None, f"several attractors ({names}) for {span} at theta = {theta:.6g} rad"
+
+
+# ---------------------------------------------------------------------------------------------
+# Runs
+# ---------------------------------------------------------------------------------------------
+def run_reduced(
+    params: AircraftParameters,
+    point: ValidationPoint,
+    t_end: float = DEFAULT_T_END,
+    wall_limit: float = 60.0,
+) -> TimeSeries:
+    """The reduced-model witness: the test point run until settled (or ``t_end`` [s])."""
+    opts = classify_options(point.prediction)
+    window = opts.pop("window")
+    wall0 = time.perf_counter()
+
+    def guard(t: float, _t_end: float) -> None:
+        # A run that crawls (tiny steps near a tyre or contact singularity) would stall the
+        # whole validation: past the wall-clock budget it is abandoned as a failure.
+        if time.perf_counter() - wall0 > wall_limit:
+            raise _TooSlow(f"reduced run abandoned at t = {t:.4g} s after {wall_limit:g} s wall")
+
+    try:
+        return simulate_test_point(
+            params,
+            point.test_point(),
+            t_end,
+            stop_when_settled=True,
+            settle_window=window,
+            settle_options=opts,
+            sample_period=0.05,
+            progress=guard,
+            metadata={"label": point.name},
+        )
+    except _TooSlow as exc:
+        return _failed_series(str(exc), "reduced")
+
+
+def pack_series(ts: TimeSeries | None) -> dict[str, Any] | None:
+    """Picklable plain form of a TimeSeries (numpy arrays kept), for worker processes."""
+    if ts is None:
+        return None
+    return {
+        "t": np.array(ts.t),
+        "channels": {k: np.array(v) for k, v in ts.channels.items()},
+        "status": ts.status.label,
+        "message": ts.message,
+        "source": ts.source,
+        "metadata": _plain(ts.metadata),
+        "work": dict(ts.work),
+    }
+
+
+def unpack_series(d: Mapping[str, Any] | None) -> TimeSeries | None:
+    """Inverse of :func:`pack_series`."""
+    if d is None:
+        return None
+    return TimeSeries(
+        t=d["t"],
+        channels=d["channels"],
+        status=RunStatus.from_label(d["status"]),
+        message=d["message"],
+        source=d["source"],
+        metadata=d["metadata"],
+        work=d["work"],
+    )
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def _run_reduced_packed(
+    params: AircraftParameters, point: ValidationPoint, t_end: float
+) -> dict[str, Any] | None:
+    return pack_series(run_reduced(params, point, t_end))
+
+
+class _TooSlow(RuntimeError):
+    pass
+
+
+def _failed_series(message: str, source: str) -> TimeSeries:
+    """An empty-but-valid series with status SOLVER_FAILED (a run abandoned or that raised)."""
+    from reduced_model.timeseries import CHANNELS
+
+    z = np.zeros(1)
+    return TimeSeries(
+        t=z,
+        channels={c: z for c in CHANNELS},
+        status=RunStatus.SOLVER_FAILED,
+        message=message,
+        source=source,
+    )
+
+
+def multibody_t_end(reduced_run: TimeSeries | None, t_end: float) -> float:
+    """Length of the multibody run [s]: the reduced run's settling time with a margin."""
+    if reduced_run is None or not reduced_run.success or len(reduced_run) < 2:
+        return t_end
+    factor, offset = MULTIBODY_MARGIN
+    return float(min(t_end, factor * reduced_run.t[-1] + offset))
+
+
+def run_multibody(
+    params: AircraftParameters,
+    point: ValidationPoint,
+    t_end: float,
+    break_tyres: float | None = None,
+) -> TimeSeries:
+    """The multibody witness (Exudyn), imported lazily (it costs ~1 s to import).
+
+    ``break_tyres`` scales the lateral tyre curves of the multibody model only (the
+    ``tyre_n_kf`` and ``tyre_m_kf`` factors), to show that the checks can fail.
+    """
+    import multibody
+
+    p = params.replace(V0=point.V0)
+    if break_tyres is not None:
+        p = p.replace(tyre_n_kf=p.tyre_n_kf * break_tyres, tyre_m_kf=p.tyre_m_kf * break_tyres)
+    return multibody.simulate(p, point.test_point(), t_end)
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparison
+# ---------------------------------------------------------------------------------------------
+_UNITS = {"V": "m/s", "r": "rad/s", "beta": "rad"}
+
+
+def _numeric_check(
+    name: str,
+    predicted: float,
+    reduced: float,
+    multibody: float,
+    rtol: float,
+    atol: float,
+    unit: str,
+    note: str = "",
+) -> Check:
+    tol = rtol * abs(predicted) + atol
+    er = abs(reduced - predicted) / tol if math.isfinite(reduced) else math.nan
+    em = abs(multibody - predicted) / tol if math.isfinite(multibody) else math.nan
+    ok = math.isfinite(er) and math.isfinite(em) and er <= 1.0 and em <= 1.0
+    return Check(name, predicted, reduced, multibody, tol, rtol, atol, unit, er, em, ok, note)
+
+
+def _nearest_ratio(
+    study: Any, theta: float, V_run: float, region: str, model: GroundModel | None
+) -> tuple[float, str]:
+    """(d_pred / d_other, label of the nearest equilibrium) for a steady run's mean speed."""
+    if study is None:
+        return math.nan, "?"
+    eqs = equilibria_at(study, theta, model)
+    if not eqs:
+        return math.nan, "?"
+    dist = [(abs(e.V - V_run), e.segment) for e in eqs]
+    d_pred = min((d for d, s in dist if s == region), default=math.inf)
+    d_other = min((d for d, s in dist if s != region), default=math.inf)
+    nearest = min(dist)[1]
+    if math.isinf(d_other):
+        return (0.0 if math.isfinite(d_pred) else math.nan), nearest
+    return d_pred / d_other if d_other > 0 else math.inf, nearest
+
+
+def _attractor_text(o: Outcome | None, label: str) -> str:
+    if o is None:
+        return "not run"
+    if o.kind == OutcomeKind.STEADY:
+        return f"steady on {label}"
+    if o.kind == OutcomeKind.PERIODIC:
+        return f"periodic (T = {o.period:.4g} s)"
+    return f"{o.kind}: {o.message}"
+
+
+def compare(
+    point: ValidationPoint,
+    prediction: Prediction | None,
+    reduced_outcome: Outcome | None,
+    multibody_outcome: Outcome | None,
+    study: Any = None,
+) -> tuple[Check, ...]:
+    """Structured agreement checks between the three witnesses of one point.
+
+    Parameters
+    ----------
+    point : ValidationPoint
+        The initial condition.
+    prediction : Prediction or None
+        Continuation's attractor (None: no checks are possible, an empty tuple is returned).
+    reduced_outcome, multibody_outcome : Outcome or None
+        :func:`reduced_model.classify` verdicts of the two runs (None: not run).
+    study : SteeringStudy, optional
+        For the branch check of a steady outcome (nearest equilibrium at θ_l).
+
+    Returns
+    -------
+    tuple of Check
+        ``attractor`` (kind and branch); steady: ``V``, ``r``, ``beta``; periodic:
+        ``V_min``, ``V_max``, ``beta_min``, ``beta_max`` (3 % of the value, but not less than
+        3 % of the predicted peak-to-peak range: a sideslip extreme near 0 has no meaningful
+        relative error) and ``period`` (2 %).
+    """
+    if prediction is None:
+        return ()
+    model = _model(study) if study is not None else None
+    outs = {"reduced": reduced_outcome, "multibody": multibody_outcome}
+    checks: list[Check] = []
+    # -- the kind and branch of the attractor --------------------------------------------------
+    ratios: dict[str, float] = {}
+    texts: dict[str, str] = {}
+    for src, o in outs.items():
+        if o is None or str(o.kind) != prediction.kind:
+            ratios[src] = math.nan
+            texts[src] = _attractor_text(o, "?")
+            continue
+        if prediction.kind == "steady":
+            ratio, nearest = _nearest_ratio(
+                study, point.steer_angle, o.mean.get("V", math.nan), prediction.region, model
+            )
+            if study is None:  # no diagram to compare with: the kind alone
+                ratio, nearest = 0.0, prediction.region
+            ratios[src] = ratio
+            texts[src] = _attractor_text(o, nearest)
+        else:
+            ratios[src] = 0.0
+            texts[src] = _attractor_text(o, prediction.region)
+    ok = all(math.isfinite(v) and v < 1.0 for v in ratios.values())
+    pred_text = (
+        f"steady on {prediction.region}"
+        if prediction.kind == "steady"
+        else f"periodic ({prediction.region}, T = {prediction.values['period']:.4g} s)"
+    )
+    checks.append(
+        Check(
+            "attractor",
+            pred_text,
+            texts["reduced"],
+            texts["multibody"],
+            1.0,
+            0.0,
+            1.0,
+            "",
+            ratios["reduced"],
+            ratios["multibody"],
+            ok,
+            "kind must match; steady: the nearest equilibrium at theta (in V) must be on the "
+            "predicted segment (scaled error = d_pred / d_other)",
+        )
+    )
+
+    def val(o: Outcome | None, get: Callable[[Outcome], float]) -> float:
+        if o is None or str(o.kind) != prediction.kind:
+            return math.nan
+        return float(get(o))
+
+    r_o, m_o = reduced_outcome, multibody_outcome
+    if prediction.kind == "steady":
+        for q in ("V", "r", "beta"):
+            rtol, atol = TOLERANCES[q]
+            checks.append(
+                _numeric_check(
+                    q,
+                    prediction.values[q],
+                    val(r_o, lambda o, q=q: o.mean[q]),
+                    val(m_o, lambda o, q=q: o.mean[q]),
+                    rtol,
+                    atol,
+                    _UNITS[q],
+                )
+            )
+    else:
+        rtol, _ = TOLERANCES["cycle"]
+        for q in ("V", "beta"):
+            rng = abs(prediction.values[f"{q}_max"] - prediction.values[f"{q}_min"])
+            for ext, attr in (("min", "minimum"), ("max", "maximum")):
+                pv = prediction.values[f"{q}_{ext}"]
+                floor = rtol * rng
+                tol_r = rtol if rtol * abs(pv) >= floor else 0.0
+                tol_a = 0.0 if tol_r else floor
+                checks.append(
+                    _numeric_check(
+                        f"{q}_{ext}",
+                        pv,
+                        val(r_o, lambda o, q=q, attr=attr: getattr(o, attr)[q]),
+                        val(m_o, lambda o, q=q, attr=attr: getattr(o, attr)[q]),
+                        tol_r,
+                        tol_a,
+                        _UNITS[q],
+                        "" if tol_r else "3 % of the predicted range (the value is near 0)",
+                    )
+                )
+        rtol, atol = TOLERANCES["period"]
+        checks.append(
+            _numeric_check(
+                "period",
+                prediction.values["period"],
+                val(r_o, lambda o: o.period),
+                val(m_o, lambda o: o.period),
+                rtol,
+                atol,
+                "s",
+            )
+        )
+    return tuple(checks)
+
+
+# ---------------------------------------------------------------------------------------------
+# Dominant modes
+# ---------------------------------------------------------------------------------------------
+def fit_modes(
+    ts: TimeSeries,
+    t0: float,
+    t1: float,
+    order: int,
+    channels: Sequence[str] = ("V", "r", "beta"),
+    max_samples: int = 400,
+    dt_max: float | None = None,
+) -> ModeFit:
+    """Fit ``order`` damped exponentials (plus a constant) to ``ts`` on ``[t0, t1]``.
+
+    A multi-channel matrix-pencil fit: the channels (each centred and scaled by its range over
+    the window) share their poles; the samples are decimated to at most ``max_samples`` (and a
+    spacing of at most ``dt_max`` [s]); the pencil of the stacked Hankel matrices, truncated to
+    rank ``order + 1`` by SVD, gives the discrete poles ``z``, and ``λ = log(z) / dt``. The pole
+    nearest ``z = 1`` is the constant (the steady turn itself) and is dropped.
+
+    Returns
+    -------
+    ModeFit
+        Eigenvalues [1/s] with ``Im >= 0`` (one per conjugate pair), by decreasing real part.
+    """
+    t = np.asarray(ts.t)
+    sel = (t >= t0) & (t <= t1)
+    if np.count_nonzero(sel) < 4 * (order + 2):
+        return ModeFit(
+            ts.source,
+            (t0, t1),
+            np.zeros(0, complex),
+            math.nan,
+            False,
+            f"too few samples in [{t0:.4g}, {t1:.4g}] s",
+        )
+    tt = t[sel]
+    dt0 = float(np.median(np.diff(tt)))
+    step = max(1, math.ceil(tt.size / max_samples))
+    if dt_max is not None:
+        step = max(1, min(step, math.floor(dt_max / dt0)))
+    idx = np.arange(0, tt.size, step)
+    dt = dt0 * step
+    Y = []
+    for c in channels:
+        y = np.asarray(ts.channel(c))[sel][idx]
+        scale = float(np.ptp(y))
+        if scale > 0 and np.all(np.isfinite(y)):
+            Y.append((y - y.mean()) / scale)
+    if not Y:
+        return ModeFit(
+            ts.source,
+            (t0, t1),
+            np.zeros(0, complex),
+            math.nan,
+            False,
+            "no varying channel in the window",
+        )
+    # The centring leaves the constant as a pole at z = 1 (the mean is not the limit).
+    k = idx.size
+    L = k // 2
+    H = np.vstack([np.lib.stride_tricks.sliding_window_view(y, L + 1) for y in Y])
+    _, s, Vh = np.linalg.svd(H, full_matrices=False)
+    m = min(order + 1, Vh.shape[0])
+    Vm = Vh[:m].conj().T
+    z = np.linalg.eigvals(np.linalg.pinv(Vm[:-1]) @ Vm[1:])
+    # Residual of the least-squares amplitudes with these poles.
+    n = np.arange(k)
+    B = z[None, :] ** n[:, None]
+    resid = 0.0
+    for y in Y:
+        coef, *_ = np.linalg.lstsq(B, y.astype(complex), rcond=None)
+        resid += float(np.sum(np.abs(B @ coef - y) ** 2))
+    resid = math.sqrt(resid / sum(float(np.sum(y**2)) for y in Y))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.log(z.astype(complex)) / dt
+    const = int(np.argmin(np.abs(z - 1.0)))
+    lam = np.delete(lam, const)
+    lam = lam[np.isfinite(lam)]
+    lam = np.array([lv for lv in lam if lv.imag >= -1e-12 * max(1.0, abs(lv))], dtype=complex)
+    lam = lam[np.argsort(-lam.real)]
+    return ModeFit(
+        ts.source,
+        (float(tt[0]), float(tt[-1])),
+        lam,
+        resid,
+        True,
+        f"{m - 1} modes + constant, dt = {dt:.3g} s, {k} samples, "
+        f"singular values {np.array2string(s[: m + 1], precision=3)}",
+    )
+
+
+def _mode_groups(ev: np.ndarray) -> list[complex]:
+    """One eigenvalue per mode (Im >= 0), by decreasing real part."""
+    out = [complex(e) for e in ev if e.imag >= 0.0]
+    out.sort(key=lambda e: -e.real)
+    return out
+
+
+def _fit_window(pred: Prediction, ts: TimeSeries) -> tuple[float, float, int, float]:
+    """Window [t0, t1], model order and largest sample spacing of the dominant-mode fit.
+
+    The window starts once the second-slowest mode has decayed by e^-6 relative to the
+    slowest (after at least 10 s of the step) and lasts 6 time constants of the slowest (up to
+    the end of the run): the slowest mode then dominates and the response is linear.
+    """
+    modes = _mode_groups(pred.eigenvalues)
+    lam1 = modes[0]
+    s1 = abs(lam1.real)
+    s2 = abs(modes[1].real) if len(modes) > 1 else 10.0 * s1
+    t_step = float(ts.metadata.get("test_point", {}).get("t_step", 2.0))
+    gap = max(s2 - s1, 1e-6)
+    t0 = t_step + max(10.0, 6.0 / gap)
+    t1 = min(float(ts.t[-1]), t0 + 6.0 / max(s1, 1e-6))
+    order = 2 if abs(lam1.imag) > 0 else 1
+    dt_max = 0.3 / max(abs(lam1), 1e-9)
+    return t0, t1, order, dt_max
+
+
+def mode_checks(
+    prediction: Prediction, reduced_run: TimeSeries | None, multibody_run: TimeSeries | None
+) -> tuple[tuple[ModeFit, ...], Check | None]:
+    """Fit the slowest mode of the approach to a steady turn in both runs and check it.
+
+    The steering step is the perturbation: the end of the approach to the steady turn is the
+    free response of the linearised system, dominated by the rightmost eigenvalue of the
+    Jacobian. The fitted eigenvalue nearest to it (in both runs) must be within 5 % of
+    ``|λ|`` (:data:`TOLERANCES` ``"mode"``).
+    """
+    if prediction.kind != "steady" or prediction.eigenvalues.size == 0:
+        return (), None
+    lam_J = _mode_groups(prediction.eigenvalues)[0]
+    fits: list[ModeFit] = []
+    found: dict[str, complex] = {}
+    for run in (reduced_run, multibody_run):
+        if run is None or not run.success:
+            continue
+        t0, t1, order, dt_max = _fit_window(prediction, run)
+        fit = fit_modes(run, t0, t1, order, dt_max=dt_max)
+        fits.append(fit)
+        if fit.ok and fit.eigenvalues.size:
+            found[run.source] = complex(
+                fit.eigenvalues[int(np.argmin(np.abs(fit.eigenvalues - lam_J)))]
+            )
+    rtol, _ = TOLERANCES["mode"]
+    tol = rtol * abs(lam_J)
+
+    def fmt(z: complex | None) -> str:
+        return "not fitted" if z is None else f"{z.real:.5g}{z.imag:+.5g}j"
+
+    er = abs(found["reduced"] - lam_J) / tol if "reduced" in found else math.nan
+    em = abs(found["multibody"] - lam_J) / tol if "multibody" in found else math.nan
+    ok = math.isfinite(er) and math.isfinite(em) and er <= 1 and em <= 1
+    check = Check(
+        "dominant_mode",
+        fmt(lam_J),
+        fmt(found.get("reduced")),
+        fmt(found.get("multibody")),
+        tol,
+        rtol,
+        0.0,
+        "1/s",
+        er,
+        em,
+        ok,
+        "rightmost Jacobian eigenvalue vs the nearest one fitted to the approach (|dλ|/|λ|)",
+    )
+    return tuple(fits), check
+
+
+# ---------------------------------------------------------------------------------------------
+# One point
+# ---------------------------------------------------------------------------------------------
+def run_point(
+    params: AircraftParameters,
+    point: ValidationPoint,
+    *,
+    t_end: float = DEFAULT_T_END,
+    reduced_run: TimeSeries | None = None,
+    multibody: bool = True,
+    break_tyres: float | None = None,
+    study: Any = None,
+) -> PointResult:
+    """Run the witnesses of one point, classify them and compare (never raises on a failed run).
+
+    ``reduced_run`` reuses a run already made (the point chooser's check run); ``study`` is
+    needed for the branch check of :func:`compare`.
+    """
+    raw = _witnesses(params, point, t_end, pack_series(reduced_run), multibody, break_tyres)
+    return finish(assemble(raw), study)
+
+
+def _witnesses(
+    params: AircraftParameters,
+    point: ValidationPoint,
+    t_end: float,
+    reduced_packed: dict[str, Any] | None,
+    multibody: bool,
+    break_tyres: float | None,
+) -> dict[str, Any]:
+    """The runs of one point as plain, picklable data (the worker-process entry point)."""
+    wall: dict[str, float] = {}
+    t0 = time.perf_counter()
+    status, reason = "ok", ""
+    red = unpack_series(reduced_packed)
+    if red is None:
+        try:
+            red = run_reduced(params, point, t_end)
+        except Exception as exc:  # a failed run is a row of the table, not a lost report
+            status, reason = "failed", f"reduced run: {type(exc).__name__}: {exc}"
+        wall["reduced"] = time.perf_counter() - t0
+    mb = None
+    if multibody:
+        t1 = time.perf_counter()
+        try:
+            mb = run_multibody(params, point, multibody_t_end(red, t_end), break_tyres)
+        except Exception as exc:
+            status, reason = "failed", f"multibody run: {type(exc).__name__}: {exc}"
+        wall["multibody"] = time.perf_counter() - t1
+    return {
+        "point": point,
+        "reduced": pack_series(red),
+        "multibody": pack_series(mb),
+        "status": status,
+        "reason": reason,
+        "wall": wall,
+    }
+
+
+def assemble(raw: Mapping[str, Any]) -> PointResult:
+    """A :class:`PointResult` (runs classified, no checks yet) from :func:`_witnesses` data."""
+    point = raw["point"]
+    red, mb = unpack_series(raw["reduced"]), unpack_series(raw["multibody"])
+    status, reason = raw["status"], raw["reason"]
+    r_o = _classify(red, point.prediction) if red is not None else None
+    m_o = _classify(mb, point.prediction) if mb is not None else None
+    for name, ts in (("reduced", red), ("multibody", mb)):
+        if ts is not None and not ts.success and status == "ok":
+            status, reason = "failed", f"{name} run {ts.status.label}: {ts.message}"
+    return PointResult(point, r_o, m_o, (), red, mb, (), status, reason, raw["wall"])
+
+
+def finish(result: PointResult, study: Any) -> PointResult:
+    """Add the comparison and the dominant-mode fits to a result (in the parent process)."""
+    pred = result.point.prediction
+    if pred is None:
+        reason = result.reason or f"no prediction: {result.point.note}"
+        return replace(result, checks=(), status="no_prediction", reason=reason)
+    checks = list(compare(result.point, pred, result.reduced, result.multibody, study))
+    fits: tuple[ModeFit, ...] = ()
+    if pred.kind == "steady":
+        fits, mc = mode_checks(pred, result.reduced_run, result.multibody_run)
+        if mc is not None:
+            checks.append(mc)
+    return replace(result, checks=tuple(checks), mode_fits=fits)
+
+
+# ---------------------------------------------------------------------------------------------
+# Choosing the points
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Region:
+    label: str
+    kind: str
+    lo: float
+    hi: float
+    order: int
+
+
+def _regions(study: Any) -> list[_Region]:
+    out = []
+    for k, s in enumerate(study.segments):
+        if s.stable and s.uniform and s.stop - s.start >= 3:
+            lo, hi = sorted(s.theta_range)
+            out.append(_Region(s.label, "steady", lo, hi, k))
+    for fam in study.cycles:
+        th = np.asarray(fam.theta)
+        st = np.asarray(fam.stable)
+        if th.size < 3 or not st.any():
+            continue
+        # the first stable stretch from the Hopf point, where the family is monotone in theta
+        k_end = 0
+        d0 = np.sign(th[1] - th[0])
+        while k_end + 1 < th.size and st[k_end + 1] and np.sign(th[k_end + 1] - th[k_end]) == d0:
+            k_end += 1
+        if k_end < 2:
+            continue
+        lo, hi = sorted((float(th[0]), float(th[k_end])))
+        seg_order = min(
+            (k for k, s in enumerate(study.segments) if fam.hopf_label in (s.left, s.right)),
+            default=len(study.segments),
+        )
+        out.append(_Region(f"C({fam.hopf_label})", "periodic", lo, hi, seg_order))
+    out.sort(key=lambda r: (r.order, r.kind != "steady"))
+    return out
+
+
+def _candidates(study: Any, region: _Region, model: GroundModel) -> list[tuple[float, float]]:
+    """(θ, V_init) candidates of a region, most preferred first (not yet screened)."""
+    width = region.hi - region.lo
+    out: list[tuple[float, float]] = []
+    if region.kind == "steady":
+        fracs = (0.5, 0.3, 0.7, 0.15, 0.85) if region.lo > 0 else (0.5, 0.3, 0.7, 0.15)
+        for f in fracs:
+            th = region.lo + f * width
+            eqs = [e for e in equilibria_at(study, th, model) if e.segment == region.label]
+            if not eqs:
+                continue
+            Ve = eqs[0].V
+            # A-like (just below the steady speed), B-like (well below), then around it.
+            for g in (0.975, 0.75, 1.03, 0.9, 0.6, 1.1):
+                out.append((th, Ve * g))
+    else:
+        for f in (0.5, 0.3, 0.7):
+            th = region.lo + f * width
+            cyc = [c for c in _cycles_at(study, th) if c.family == region.label]
+            if not cyc:
+                continue
+            v = cyc[0].values
+            for g in (1.0, 0.97, 1.03, 0.9, 1.1, 0.8, 1.25):
+                out.append((th, g * 0.5 * (v["V_min"] + v["V_max"])))
+    return out
+
+
+def _robust_prediction(
+    study: Any, region: _Region, th: float, V_init: float, model: GroundModel
+) -> tuple[Prediction | None, str]:
+    """The prediction at (θ, V_init) if it is the region's and stays so when θ moves by 5 % of
+    the region width and V_init by 5 % (away from folds and basin boundaries)."""
+    pred, why = predict(study, th, V_init, model)
+    if pred is None or pred.region != region.label:
+        return None, why if pred is None else f"predicted {pred.region}, not {region.label}"
+    dth = 0.05 * (region.hi - region.lo)
+    for th2, v2 in (
+        (th - dth, V_init),
+        (th + dth, V_init),
+        (th, 0.95 * V_init),
+        (th, 1.05 * V_init),
+    ):
+        if not region.lo <= th2 <= region.hi:
+            continue
+        p2, _ = predict(study, th2, v2, model)
+        if p2 is None or p2.region != region.label:
+            return None, f"ambiguous near (theta = {th2:.5g}, V_init = {v2:.4g})"
+    return pred, why
+
+
+_NAMES = "ABCDEFGH"
+
+
+def _allocation(regions: Sequence[_Region], n: int) -> dict[str, int]:
+    """Points per region: one each, the rest to steady regions first (round robin)."""
+    alloc = {r.label: 0 for r in regions}
+    order = [r for r in regions if r.kind == "steady"] + [r for r in regions if r.kind != "steady"]
+    left = n
+    while left > 0 and order:
+        for r in order:
+            if left == 0:
+                break
+            alloc[r.label] += 1
+            left -= 1
+    return alloc
+
+
+MapFn = Callable[[Callable[..., Any], Sequence[Any]], Iterable[Any]]
+
+
+def _serial_map(fn: Callable[..., Any], items: Sequence[Any]) -> list[Any]:
+    return [fn(*it) for it in items]
+
+
+def choose_test_points(
+    study: Any,
+    *,
+    n: int = 8,
+    t_end: float = DEFAULT_T_END,
+    verify: bool = True,
+    map_fn: MapFn | None = None,
+    progress: Callable[[str], None] | None = None,
+    runs: dict[str, TimeSeries] | None = None,
+) -> tuple[ValidationPoint, ...]:
+    """Eight points A–H, at least one in every region of the diagram.
+
+    Regions are the stable, uniformly stable steady-turn segments and the first stable
+    stretch of every cycle family. Candidates inside each region (θ at 50 %, 30 %, 70 %, ...
+    of its θ range; V_init just below the steady speed as [Y21]'s A, well below as B, then
+    around it; for a cycle the middle of its speed range) are kept when the prediction is
+    unambiguous (:func:`predict` gives the region's attractor there and 5 % away in θ and
+    V_init) and, with ``verify``, when a reduced time run from it lands on the prediction
+    (the steady or periodic checks of :func:`compare` pass for the reduced run).
+
+    Parameters
+    ----------
+    study : SteeringStudy
+        The one-parameter diagram (:func:`validation.study.steering_study`).
+    n : int
+        Number of points (8: A–H).
+    t_end : float
+        Longest check run [s].
+    verify : bool
+        Screen candidates with reduced time runs.
+    map_fn : callable, optional
+        ``map_fn(fn, list_of_arg_tuples)`` (e.g. a process pool's map); default serial.
+    progress : callable, optional
+        Called with one line per screened candidate.
+    runs : dict, optional
+        Filled with the accepted points' reduced runs by name (reused as the reduced witness).
+
+    Returns
+    -------
+    tuple of ValidationPoint
+        Named A, B, ... in branch order of their regions. Fewer than ``n`` when the diagram
+        does not offer enough unambiguous candidates (each region's shortfall is logged).
+    """
+    if not 1 <= n <= len(_NAMES):
+        raise ValueError(f"n must be in [1, {len(_NAMES)}], got {n!r}")
+    model = _model(study)
+    regions = _regions(study)
+    alloc = _allocation(regions, n)
+    mapper = map_fn or _serial_map
+    chosen: list[tuple[_Region, ValidationPoint, TimeSeries | None]] = []
+    pending: dict[str, list[tuple[float, float, Prediction]]] = {}
+    for reg in regions:
+        cands = []
+        seen = set()
+        for th, vi in _candidates(study, reg, model):
+            key = (round(th, 9), round(vi, 6))
+            if key in seen:
+                continue
+            seen.add(key)
+            pred, _ = _robust_prediction(study, reg, th, vi, model)
+            if pred is not None:
+                cands.append((th, vi, pred))
+        pending[reg.label] = cands
+    need = dict(alloc)
+    rounds = 0
+    while any(need[r] > 0 and pending[r] for r in need) and rounds < 6:
+        rounds += 1
+        batch: list[tuple[_Region, ValidationPoint]] = []
+        for reg in regions:
+            k = need[reg.label]
+            take = []
+            rest = []
+            per_th: dict[float, int] = {}
+            for _r, p, _ts in chosen:
+                if _r.label == reg.label:
+                    per_th[round(p.steer_angle, 9)] = per_th.get(round(p.steer_angle, 9), 0) + 1
+            for c in pending[reg.label]:
+                # Spread the points of a region: a new θ before a second V_init at a used θ,
+                # except on the fast branch from the straight run, where two V_init share a θ
+                # as [Y21]'s A (75 m/s) and B (45 m/s).
+                key = round(c[0], 9)
+                cap = 2 if reg.lo == 0.0 else 1
+                if len(take) < k and per_th.get(key, 0) < cap:
+                    take.append(c)
+                    per_th[key] = per_th.get(key, 0) + 1
+                else:
+                    rest.append(c)
+            if len(take) < k:  # allow repeated θ when nothing else is left
+                extra, rest = rest[: k - len(take)], rest[k - len(take) :]
+                take += extra
+            pending[reg.label] = rest
+            for th, vi, pred in take:
+                vp = ValidationPoint(
+                    "?",
+                    float(th),
+                    float(vi),
+                    float(study.V0),
+                    2.0,
+                    pred,
+                    "chosen",
+                    f"{reg.label}: {pred.note}",
+                )
+                batch.append((reg, vp))
+        if not batch:
+            break
+        if verify:
+            results = [
+                unpack_series(d)
+                for d in mapper(_run_reduced_packed, [(study.params, vp, t_end) for _, vp in batch])
+            ]
+        else:
+            results = [None] * len(batch)
+        for (reg, vp), ts in zip(batch, results, strict=True):
+            ok, why = True, "not verified"
+            if ts is not None:
+                o = _classify(ts, vp.prediction)
+                cks = compare(vp, vp.prediction, o, o, study)
+                ok = bool(cks) and all(c.passed for c in cks)
+                why = o.message if not ok else "reduced run lands on the prediction"
+                bad = [c.name for c in cks if not c.passed]
+                if bad:
+                    why = f"{why} (failed: {', '.join(bad)})"
+            if progress is not None:
+                progress(
+                    f"candidate {reg.label} theta = {vp.steer_angle:.5g} rad, V_init = "
+                    f"{vp.V_init:.4g} m/s: {'accepted' if ok else 'rejected'} ({why})"
+                )
+            if ok and need[reg.label] > 0:
+                chosen.append((reg, vp, ts))
+                need[reg.label] -= 1
+    short = {r: k for r, k in need.items() if k > 0}
+    # A region left short gives its slots to the others (a second pass, same rules).
+    if short and rounds < 8:
+        spare = sum(short.values())
+        donors = [r for r in regions if pending[r.label] and need[r.label] == 0]
+        for r in short:
+            log.info("region %s: %d point(s) short (no unambiguous candidate left)", r, short[r])
+        if donors and spare:
+            extra_pts = choose_extra(study, donors, pending, spare, t_end, mapper, progress)
+            chosen += extra_pts
+    chosen.sort(key=lambda c: (c[0].order, c[0].kind != "steady", c[1].steer_angle, -c[1].V_init))
+    out = []
+    for k, (_reg, vp, ts) in enumerate(chosen[:n]):
+        named = replace(vp, name=_NAMES[k])
+        out.append(named)
+        if runs is not None and ts is not None:
+            runs[named.name] = ts
+    return tuple(out)
+
+
+def choose_extra(
+    study: Any,
+    donors: Sequence[_Region],
+    pending: dict[str, list[tuple[float, float, Prediction]]],
+    spare: int,
+    t_end: float,
+    mapper: MapFn,
+    progress: Callable[[str], None] | None,
+) -> list[tuple[_Region, ValidationPoint, TimeSeries | None]]:
+    """Fill ``spare`` slots from the donor regions' remaining candidates (screened)."""
+    got: list[tuple[_Region, ValidationPoint, TimeSeries | None]] = []
+    while spare > 0 and any(pending[d.label] for d in donors):
+        batch = []
+        for d in donors:
+            if pending[d.label] and len(batch) < spare:
+                th, vi, pred = pending[d.label].pop(0)
+                batch.append(
+                    (
+                        d,
+                        ValidationPoint(
+                            "?",
+                            th,
+                            vi,
+                            float(study.V0),
+                            2.0,
+                            pred,
+                            "chosen",
+                            f"{d.label}: {pred.note}",
+                        ),
+                    )
+                )
+        runs = [
+            unpack_series(d)
+            for d in mapper(_run_reduced_packed, [(study.params, vp, t_end) for _, vp in batch])
+        ]
+        for (d, vp), ts in zip(batch, runs, strict=True):
+            o = _classify(ts, vp.prediction)
+            cks = compare(vp, vp.prediction, o, o, study)
+            ok = bool(cks) and all(c.passed for c in cks)
+            if progress is not None:
+                progress(
+                    f"extra candidate {d.label} theta = {vp.steer_angle:.5g}, V_init = "
+                    f"{vp.V_init:.4g}: {'accepted' if ok else 'rejected'}"
+                )
+            if ok and spare > 0:
+                got.append((d, vp, ts))
+                spare -= 1
+    return got
+
+
+# ---------------------------------------------------------------------------------------------
+# User points
+# ---------------------------------------------------------------------------------------------
+_POINT_COLUMNS = ("name", "steer_angle", "V_init", "V0", "t_step")
+_REQUIRED = ("name", "steer_angle", "V_init")
+
+
+def _point_from_row(row: Mapping[str, Any], where: str, V0_default: float) -> ValidationPoint:
+    unknown = sorted(set(row) - set(_POINT_COLUMNS))
+    if unknown:
+        raise PointsFileError(
+            f"{where}: unknown column(s) {unknown}; allowed: {list(_POINT_COLUMNS)}"
+        )
+    missing = [c for c in _REQUIRED if c not in row or row[c] in ("", None)]
+    if missing:
+        raise PointsFileError(f"{where}: missing column(s) {missing}")
+    vals: dict[str, float] = {}
+    for c in ("steer_angle", "V_init", "V0", "t_step"):
+        if c not in row or row[c] in ("", None):
+            continue
+        v = row[c]
+        try:
+            if isinstance(v, bool):
+                raise ValueError
+            vals[c] = float(v)
+        except (TypeError, ValueError):
+            raise PointsFileError(f"{where}: {c} = {v!r} is not a number") from None
+        if not math.isfinite(vals[c]):
+            raise PointsFileError(f"{where}: {c} = {v!r} is not finite")
+    th = vals["steer_angle"]
+    if not 0.0 <= th <= math.pi / 2:
+        raise PointsFileError(f"{where}: steer_angle = {th!r} rad outside [0, pi/2]")
+    if not vals["V_init"] > 0.0:
+        raise PointsFileError(f"{where}: V_init = {vals['V_init']!r} m/s must be > 0")
+    V0 = vals.get("V0", V0_default)
+    if not V0 > 0.0:
+        raise PointsFileError(f"{where}: V0 = {V0!r} m/s must be > 0")
+    t_step = vals.get("t_step", 2.0)
+    if not t_step >= 0.0:
+        raise PointsFileError(f"{where}: t_step = {t_step!r} s must be >= 0")
+    name = str(row["name"]).strip()
+    if not name:
+        raise PointsFileError(f"{where}: empty name")
+    return ValidationPoint(name, th, vals["V_init"], V0, t_step, None, "user", "")
+
+
+def read_points_file(path: str | Path, V0_default: float = 77.0) -> tuple[ValidationPoint, ...]:
+    """User points from a TOML (``[[point]]`` tables) or CSV file (header row).
+
+    Columns: ``name``, ``steer_angle`` [rad, in [0, π/2]], ``V_init`` [m/s, > 0], optional
+    ``V0`` [m/s] (default ``V0_default``) and ``t_step`` [s] (default 2). Raises
+    :class:`PointsFileError` with a one-line message naming the row, the field and the value.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise PointsFileError(f"points file {str(p)!r}: {exc.strerror or exc}") from None
+    rows: list[tuple[str, Mapping[str, Any]]] = []
+    if p.suffix.lower() == ".toml":
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise PointsFileError(f"points file {str(p)!r}: invalid TOML: {exc}") from None
+        extra = sorted(set(data) - {"point"})
+        if extra:
+            raise PointsFileError(
+                f"points file {str(p)!r}: unknown key(s) {extra}; expected [[point]] tables"
+            )
+        tables = data.get("point", [])
+        if not isinstance(tables, list):
+            raise PointsFileError(f"points file {str(p)!r}: 'point' must be an array of tables")
+        rows = [(f"{p.name} point {i + 1}", t) for i, t in enumerate(tables)]
+    elif p.suffix.lower() == ".csv":
+        lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+        reader = csv.DictReader(lines, skipinitialspace=True)
+        if reader.fieldnames is None:
+            raise PointsFileError(f"points file {str(p)!r}: no header row")
+        fields = [f.strip() for f in reader.fieldnames]
+        unknown = sorted(set(fields) - set(_POINT_COLUMNS))
+        if unknown:
+            raise PointsFileError(
+                f"points file {str(p)!r}: unknown column(s) {unknown}; "
+                f"allowed: {list(_POINT_COLUMNS)}"
+            )
+        for i, r in enumerate(reader):
+            if None in r:
+                raise PointsFileError(f"{p.name} row {i + 2}: more values than columns")
+            rows.append(
+                (f"{p.name} row {i + 2}", {k.strip(): (v or "").strip() for k, v in r.items()})
+            )
+    else:
+        raise PointsFileError(f"points file {str(p)!r}: must end in .toml or .csv")
+    if not rows:
+        raise PointsFileError(f"points file {str(p)!r}: no points")
+    pts = [_point_from_row(r, where, V0_default) for where, r in rows]
+    names = [q.name for q in pts]
+    dup = sorted({x for x in names if names.count(x) > 1})
+    if dup:
+        raise PointsFileError(f"points file {str(p)!r}: duplicate name(s) {dup}")
+    return tuple(pts)
+
+
+def with_predictions(study: Any, points: Sequence[ValidationPoint]) -> tuple[ValidationPoint, ...]:
+    """User points with continuation's prediction attached (None with the reason if none).
+
+    Only points at the study's ``V0`` can be predicted from its diagram.
+    """
+    model = _model(study)
+    out = []
+    for q in points:
+        if abs(q.V0 - float(study.V0)) > 1e-9:
+            out.append(
+                replace(
+                    q,
+                    prediction=None,
+                    note=f"V0 = {q.V0:g} m/s differs from the diagram's {float(study.V0):g} m/s",
+                )
+            )
+            continue
+        pred, why = predict(study, q.steer_angle, q.V_init, model)
+        out.append(replace(q, prediction=pred, note=why))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# The whole validation
+# ---------------------------------------------------------------------------------------------
+def hopf_sign_check(study: Any, results: Sequence[PointResult]) -> Check | None:
+    """Near a steering Hopf point, the fitted growth rate changes sign where continuation says.
+
+    Uses the steady points on the stable segment next to a Hopf point (their multibody
+    dominant-mode fits) and the periodic points of its cycle family: every fitted growth rate
+    on the stable side must be negative, and the zero of the straight line through the two
+    fitted rates nearest the Hopf point must lie on the predicted side of the periodic points,
+    within 5 % of its distance from the nearest steady point of the Hopf value θ_HB (compared
+    with the same line through the Jacobian's rates, so that only the fit is tested).
+    """
+    for hb in [sp for sp in study.special_points if sp.kind == "HB"]:
+        segs = _hopf_segments(study, hb.label)
+        side = []
+        for r in results:
+            p = r.point.prediction
+            if p is None or p.kind != "steady" or p.region not in segs:
+                continue
+            fit = next((f for f in r.mode_fits if f.source == "multibody" and f.ok), None)
+            if fit is None or not fit.eigenvalues.size:
+                continue
+            lam_J = _mode_groups(p.eigenvalues)[0]
+            lam_f = complex(fit.eigenvalues[int(np.argmin(np.abs(fit.eigenvalues - lam_J)))])
+            side.append(
+                (abs(r.point.steer_angle - hb.theta), r.point.steer_angle, lam_f.real, lam_J.real)
+            )
+        periodic = [
+            r
+            for r in results
+            if r.point.prediction is not None and r.point.prediction.region == f"C({hb.label})"
+        ]
+        if len(side) < 2:
+            continue
+        side.sort()
+        (_, th1, sf1, sj1), (_, th2, sf2, sj2) = side[0], side[1]
+        if th1 == th2:
+            continue
+        zf = th1 - sf1 * (th2 - th1) / (sf2 - sf1) if sf2 != sf1 else math.nan
+        zj = th1 - sj1 * (th2 - th1) / (sj2 - sj1) if sj2 != sj1 else math.nan
+        all_neg = all(s[2] < 0 for s in side)
+        per_ok = all(
+            r.multibody is not None and str(r.multibody.kind) == "periodic" for r in periodic
+        )
+        tol = TOLERANCES["mode"][0] * abs(th1 - hb.theta)
+        err = abs(zf - zj) / tol if math.isfinite(zf) and tol > 0 else math.nan
+        ok = all_neg and per_ok and math.isfinite(err) and err <= 1.0
+        return Check(
+            f"hopf_sign({hb.label})",
+            f"theta_HB = {hb.theta:.5g} (linear from Jacobian rates: {zj:.5g})",
+            "",
+            f"zero of fitted rates at {zf:.5g} rad; rates "
+            f"{', '.join(f'{s[2]:.4g}' for s in side)} 1/s; periodic beyond: {per_ok}",
+            tol,
+            TOLERANCES["mode"][0],
+            0.0,
+            "rad",
+            0.0,
+            err,
+            ok,
+            "growth rate of the steering mode changes sign at the Hopf point",
+        )
+    return None
+
+
+def validate(
+    params: AircraftParameters,
+    *,
+    study: Any = None,
+    points: Sequence[ValidationPoint] | None = None,
+    V0: float = 77.0,
+    t_end: float = DEFAULT_T_END,
+    workers: int = 2,
+    dask_address: str | None = None,
+    break_tyres: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> ValidationResult:
+    """The whole harness: diagram, points, witnesses, checks (no files; see report.py).
+
+    Parameters
+    ----------
+    params : AircraftParameters
+        Parameter set.
+    study : SteeringStudy, optional
+        A study already computed (default: :func:`validation.study.steering_study` at V0).
+    points : sequence of ValidationPoint, optional
+        User points (their predictions are computed here); default: :func:`choose_test_points`.
+    V0 : float
+        Trim speed of the diagram [m/s].
+    t_end : float
+        Longest run [s].
+    workers : int
+        Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1 runs in-process.
+    dask_address : str, optional
+        Run the points on a Dask cluster (``"local"`` starts a local one).
+    break_tyres : float, optional
+        Scale the multibody model's lateral tyre curves (a deliberately broken witness).
+    progress : callable, optional
+        One line per event (stage, candidate, point finished).
+    """
+    from .study import steering_study
+
+    say = progress or (lambda _msg: None)
+    timings: dict[str, float] = {}
+    notes: list[str] = []
+    t0 = time.perf_counter()
+    if study is None:
+        say(f"continuation: steering branch and cycles at V0 = {V0:g} m/s")
+        study = steering_study(params, V0)
+    timings["continuation"] = time.perf_counter() - t0
+    for s in study.stages:
+        say(f"  stage {s.name}: {s.status} ({s.wall_time:.1f} s) {s.message}")
+        if s.status not in ("ok", "skipped"):
+            notes.append(f"study stage {s.name}: {s.status}: {s.message}")
+    with _Executor(workers, dask_address) as ex:
+        t1 = time.perf_counter()
+        runs: dict[str, TimeSeries] = {}
+        if points is None:
+            say("choosing A-H (reduced check runs)")
+            pts = choose_test_points(study, t_end=t_end, map_fn=ex.map, progress=say, runs=runs)
+            if len(pts) < 8:
+                notes.append(f"only {len(pts)} unambiguous points found (8 wanted)")
+        else:
+            pts = with_predictions(study, points)
+        timings["reduced_runs"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        jobs = [(params, q, t_end, pack_series(runs.get(q.name)), True, break_tyres) for q in pts]
+        results_by_name: dict[str, PointResult] = {}
+        for raw in ex.imap_unordered(_witnesses, jobs):
+            res = finish(assemble(raw), study)
+            results_by_name[res.point.name] = res
+            verdict = "pass" if res.passed else ("FAIL" if res.status == "ok" else res.status)
+            say(f"point {res.point.name}: {verdict} {res.reason}".rstrip())
+        timings["multibody_runs"] = time.perf_counter() - t2
+    results = tuple(results_by_name[q.name] for q in pts)
+    timings["reduced_runs"] += sum(r.wall_time.get("reduced", 0.0) for r in results) / max(
+        1, workers
+    )
+    summary = []
+    hs = hopf_sign_check(study, results)
+    if hs is not None:
+        summary.append(hs)
+    n_modes = sum(1 for r in results for c in r.checks if c.name == "dominant_mode")
+    if n_modes < 3:
+        notes.append(f"dominant-mode check at {n_modes} steady turns (3 wanted)")
+    timings["total"] = time.perf_counter() - t0
+    return ValidationResult(study, tuple(pts), results, tuple(summary), tuple(notes), timings)
+
+
+class DaskMissing(RuntimeError):
+    """``--dask`` was asked for but the optional ``dask`` extra is not installed."""
+
+
+class _Executor:
+    """Process pool (default), in-process (workers=1) or Dask, behind one small interface."""
+
+    def __init__(self, workers: int, dask_address: str | None) -> None:
+        self.workers = max(1, int(workers))
+        self.dask_address = dask_address
+        self._pool: Any = None
+        self._client: Any = None
+        self._cluster: Any = None
+
+    def __enter__(self) -> _Executor:
+        if self.dask_address is not None:
+            try:
+                from dask.distributed import Client, LocalCluster
+            except ImportError:
+                raise DaskMissing(
+                    "--dask needs the optional extra: pip install 'uavbif[dask]'"
+                ) from None
+            if self.dask_address == "local":
+                self._cluster = LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True
+                )
+                self._client = Client(self._cluster)
+            else:
+                self._client = Client(self.dask_address)
+        elif self.workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            # spawn, not fork: a forked child can inherit a lock held by another thread of the
+            # parent (seen: workers idle forever after the continuation ran); the compiled
+            # kernels come from numba's disk cache, so a fresh interpreter costs ~2 s.
+            ctx = multiprocessing.get_context("spawn")
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def map(self, fn: Callable[..., Any], items: Sequence[Any]) -> list[Any]:
+        """Results in input order."""
+        if self._client is not None:
+            futs = [self._client.submit(fn, *it, pure=False) for it in items]
+            return self._client.gather(futs)
+        if self._pool is not None:
+            futs = [self._pool.submit(fn, *it) for it in items]
+            return [f.result() for f in futs]
+        return [fn(*it) for it in items]
+
+    def imap_unordered(self, fn: Callable[..., Any], items: Sequence[Any]) -> Iterable[Any]:
+        """Results as they complete."""
+        if self._client is not None:
+            from dask.distributed import as_completed
+
+            futs = [self._client.submit(fn, *it, pure=False) for it in items]
+            for f in as_completed(futs):
+                yield f.result()
+            return
+        if self._pool is not None:
+            from concurrent.futures import as_completed as cf_completed
+
+            futs = [self._pool.submit(fn, *it) for it in items]
+            for f in cf_completed(futs):
+                yield f.result()
+            return
+        for it in items:
+            yield fn(*it)
