@@ -101,7 +101,7 @@ def main() -> None:
     t1 = time.perf_counter()
     hi = math.pi / 2
     bounds = [(-math.inf, math.inf)] * len(REDUCED_STATES)
-    bounds[state_index("u")] = (0.5 * study.V_floor, math.inf)  # the study's own stop
+    bounds[state_index("u")] = (0.1 * study.V_floor, math.inf)  # the study's own stop
     br_fd = continue_equilibria(
         fd, 0, (0.0, hi), DEFAULT_BRANCH_SETTINGS, direction="forward", state_bounds=bounds
     )

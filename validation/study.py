@@ -84,6 +84,7 @@ STEERING_SHARE_THRESHOLD = 0.5
 this value, otherwise a *suspension* Hopf."""
 
 _STEERING_STATES = ("u", "v", "r")
+_U_BOUND_FACTOR = 0.1
 
 
 def steering_problem(
@@ -733,8 +734,8 @@ def steering_study(
         Steering interval [rad]; the branch starts at θ_l = 0 and must stay inside it.
     V_floor : float
         The diagram is cut where the speed first drops below this value [m/s] (the run itself is
-        stopped by a state bound u >= V_floor/2; below the floor the friction regularisation
-        decides the solution, model_spec §9.4).
+        stopped by a state bound u >= V_floor/10, loose enough for sideslips up to 84°; below
+        the floor the friction regularisation decides the solution, model_spec §9.4).
     cycles : bool
         Continue the periodic orbits from every steering Hopf point.
     settings : Settings, optional
@@ -814,7 +815,9 @@ def steering_study(
 
     n_state = len(REDUCED_STATES)
     state_bounds = [(-math.inf, math.inf)] * n_state
-    state_bounds[state_index("u")] = (0.5 * V_floor, math.inf)
+    # a bound on u (not on V, which is no state): 0.1 V_floor keeps the run going down to the
+    # floor for CG sideslips up to acos(0.1) = 84 deg; the diagram is then cut at V_floor
+    state_bounds[state_index("u")] = (_U_BOUND_FACTOR * V_floor, math.inf)
     events = (Event(lambda x, p: math.hypot(x[0], x[1]) - V_floor, "Vfloor"),) if V_floor else ()
     try:
         br = continue_equilibria(
