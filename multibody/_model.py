@@ -64,14 +64,16 @@ SYMBOLIC_KINDS: tuple[str, ...] = ("oleo", "aero", "tyre")
 
 def symbolic_kinds(symbolic: bool | str | Iterable[str], params: Any = None) -> frozenset[str]:
     """Normalise the ``symbolic`` switch: False (none), True (all), a subset of the kinds, or
-    ``"auto"``: the kinds whose recorded form was measured faster than Python, i.e. the oleo
-    (when ``mu_c = 0``) and the airframe loads. The tyres stay in Python: without common-
-    subexpression elimination their recorded tree (about 160 k characters) runs 5× slower."""
+    ``"auto"``: the kinds whose recorded form was measured faster than Python, i.e. only the
+    oleo (when ``mu_c = 0``). Measured CPU time of a 230-s run at h = 0.04 s: Python 1.35 s,
+    recorded oleo 1.16 s, recorded airframe 1.51 s (its 13 k-character tree is slower than the
+    compiled law), recorded tyres about 5× slower (160 k characters: Exudyn's expression trees
+    have no common-subexpression elimination)."""
     if isinstance(symbolic, str):
         if symbolic != "auto":
             raise ValueError(f"symbolic = {symbolic!r}: allowed True, False, 'auto' or kinds")
         friction = params is not None and params.mu_c != 0.0
-        return frozenset({"aero"} if friction else {"oleo", "aero"})
+        return frozenset() if friction else frozenset({"oleo"})
     if symbolic is True:
         return frozenset(SYMBOLIC_KINDS)
     if symbolic is False or symbolic is None:

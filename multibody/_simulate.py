@@ -499,7 +499,7 @@ def build_model(
     symbolic : bool, "auto" or iterable of {"oleo", "aero", "tyre"}
         Which user functions are recorded as Exudyn symbolic (C++) expressions instead of
         calling Python (same laws and trajectories, see ``multibody._symbolic``; the oleo needs
-        ``mu_c = 0``). ``"auto"`` (default): the oleo and airframe loads, the faster mix.
+        ``mu_c = 0``). ``"auto"`` (default): the oleo only, the one measured faster.
 
     Returns
     -------

@@ -160,7 +160,7 @@ def test_symbolic_run_equals_python_run():
     tp = TestPoint(60.0, 12.0, 0.1, 2.0)
     runs = {k: simulate(p, tp, 12.0, early_stop=False, symbolic=k) for k in (False, True, "auto")}
     base = runs[False]
-    assert base.metadata["symbolic"] == [] and runs["auto"].metadata["symbolic"] == ["aero", "oleo"]
+    assert base.metadata["symbolic"] == [] and runs["auto"].metadata["symbolic"] == ["oleo"]
     for key in (True, "auto"):
         ts = runs[key]
         assert ts.status is base.status and len(ts) == len(base)
