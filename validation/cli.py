@@ -105,7 +105,7 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
     )
 
 
-_COMMAND_MODULES = ("validation.cmd_continue",)
+_COMMAND_MODULES = ("validation.cmd_continue", "validation.cmd_planes", "validation.cmd_validate")
 """Modules whose ``add_parser(subparsers)`` adds a subcommand (with its ``handler`` default)."""
 
 
