@@ -1,0 +1,165 @@
+"""Tests of the reproduction table (validation.paper) on small synthetic facts.
+
+The facts of a computation that matches [Y21] exactly (the paper's numbers as given in
+model_spec §7) must give "reproduced" on every row; each rule is then checked by moving one
+fact: a number 20 % off gives "qualitative", a missing feature "not reproduced", a partial
+structure "qualitative". The CLI's bad-input paths exit with status 2 before any computation.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from validation.paper import (
+    CLAIMS,
+    NOT_REPRODUCED,
+    QUALITATIVE,
+    REPRODUCED,
+    reproduction_table,
+    table_markdown,
+    verdict,
+)
+
+
+def paper_like_facts() -> dict:
+    """Facts as the paper reports them (model_spec §7.1, §7.3–7.5)."""
+    f = {
+        "planes": ["V0", "rudder_area", "mu"],
+        "base_V0": 77.0,
+        "base_mu": 0.02,
+        "base_ok": True,
+        "base_n_LP": 4,
+        "base_n_HB": 1,
+        "base_order": ["LP", "LP", "HB", "LP", "LP"],
+        "base_labels": ["LP1", "LP2", "HB1", "LP3", "LP4"],
+        "base_segments_stable": [True, False, False, True, False, True],
+        "LP2_unstable": (1, 2),
+        "base_HB_supercritical": [True],
+        "HB1_l1": -0.5,
+        "base_cycles_computed": True,
+        "base_stable_cycle": True,
+        "LP1_theta": 0.15, "LP1_V": 70.0,
+        "LP3_theta": 0.85, "LP3_V": 5.0,
+        "LP4_theta": 0.575, "LP4_V": 30.0,
+        "V0_n_fold_curves": 1, "V0_n_hopf_curves": 1,
+        "V0_LP1_curve_CP": [(0.1, 45.0)], "V0_LP1_curve_BT": [(0.12, 60.0)],
+        "V0_atlas_spacing": 1.0,
+        "V0_stable_all_below": 45.0, "V0_stable_all_above": 82.0,
+        "V0_window_two_LP_no_HB": (45.0, 55.0), "V0_window_two_HB": (55.0, 58.0),
+        "V0_window_base_structure": (60.0, 82.0),
+        "V0_HB1_dtheta_dvalue": 0.01,
+        "rudder_area_atlas_spacing": 0.05,
+        "rudder_area_window_base_structure": (0.0, 3.3095),
+        "rudder_area_unstable_length": [0.4, 0.3, 0.1],
+        "rudder_area_stable_all_above": 3.3095,
+        "mu_n_fold_curves": 4, "mu_n_hopf_curves": 1, "mu_LP1_curve_CP": [],
+        "mu_atlas_spacing": 0.001,
+        "mu_stable_all_below": 0.008, "mu_BT": [(0.1, 0.04)],
+        "mu_window_two_HB": (0.041, 0.044), "mu_window_LP_no_HB": (0.045, 0.055),
+        "mu_stable_all_above": 0.055, "mu_HB1_dtheta_dvalue": -2.0,
+    }  # fmt: skip
+    return f
+
+
+def _by_id(rows):
+    return {r.id: r for r in rows}
+
+
+def test_one_row_per_claim_and_all_reproduced_on_paper_facts():
+    rows = reproduction_table(paper_like_facts())
+    assert [r.id for r in rows] == [c.id for c in CLAIMS]
+    assert len({r.id for r in rows}) == len(rows) == 27
+    assert {r.section for r in rows} == {"7.1", "7.3", "7.4", "7.5"}
+    bad = [(r.id, r.verdict, r.ours) for r in rows if r.verdict != REPRODUCED]
+    assert not bad
+
+
+@pytest.mark.parametrize(
+    ("change", "row", "expected"),
+    [
+        ({"LP1_theta": 0.18}, "7.1f", QUALITATIVE),  # 20 % off
+        ({"LP1_theta": 0.16}, "7.1f", REPRODUCED),  # 6.7 % off
+        ({"LP4_theta": None}, "7.1g", NOT_REPRODUCED),
+        ({"V0_LP1_curve_BT": [(0.01, 69.0)]}, "7.3c", QUALITATIVE),  # 15 % off
+        ({"V0_LP1_curve_BT": []}, "7.3c", NOT_REPRODUCED),
+        ({"V0_stable_all_above": None}, "7.3h", NOT_REPRODUCED),
+        ({"V0_window_base_structure": (71.0, 117.0)}, "7.3g", QUALITATIVE),
+        ({"V0_window_two_LP_no_HB": None}, "7.3e", NOT_REPRODUCED),
+        ({"base_n_LP": 2, "base_order": ["LP", "LP", "HB"]}, "7.1b", QUALITATIVE),
+        ({"base_order": ["HB", "LP"]}, "7.1b", NOT_REPRODUCED),
+        ({"base_segments_stable": [True, False, False, True]}, "7.1c", QUALITATIVE),
+        ({"base_n_LP": 2}, "7.1a", QUALITATIVE),
+        ({"base_n_LP": 0}, "7.1a", NOT_REPRODUCED),
+        ({"LP2_unstable": (0, 1)}, "7.1d", NOT_REPRODUCED),
+        ({"base_HB_supercritical": [False]}, "7.1e", NOT_REPRODUCED),
+        ({"rudder_area_unstable_length": [0.1, 0.4]}, "7.4b", NOT_REPRODUCED),
+        ({"mu_HB1_dtheta_dvalue": 1.0}, "7.5h", NOT_REPRODUCED),
+        ({"base_mu": 0.03}, "7.5b", NOT_REPRODUCED),
+        ({"mu_n_fold_curves": 2}, "7.5a", QUALITATIVE),
+        ({"V0_LP1_curve_CP": []}, "7.3a", QUALITATIVE),
+    ],
+)
+def test_each_rule(change, row, expected):
+    f = copy.deepcopy(paper_like_facts())
+    for k, v in change.items():
+        if v is None and k.endswith("_theta"):
+            del f[k]
+        else:
+            f[k] = v
+    rows = _by_id(reproduction_table(f))
+    assert rows[row].verdict == expected, rows[row]
+    # the other rows are untouched by an unrelated change
+    others = [r for r in rows.values() if r.id != row and r.verdict != REPRODUCED]
+    assert len(others) <= 2, others
+
+
+def test_missing_plane_gives_not_reproduced_with_reason():
+    f = paper_like_facts()
+    f["planes"] = ["V0"]
+    rows = _by_id(reproduction_table(f))
+    for rid in ("7.4a", "7.4b", "7.4c", "7.5a", "7.5c"):
+        assert rows[rid].verdict == NOT_REPRODUCED
+        assert "not computed" in rows[rid].ours
+    assert rows["7.3c"].verdict == REPRODUCED
+    assert rows["7.5b"].verdict == REPRODUCED  # needs only the base branch
+
+
+def test_verdict_rule_closed_cases():
+    assert verdict("exact", 0.15, 0.1649) == REPRODUCED  # just inside 10 %
+    assert verdict("exact", 0.15, 0.1651) == QUALITATIVE
+    assert verdict("exact", 60.0, 54.0) == REPRODUCED
+    assert verdict("exact", None, None) == REPRODUCED
+    assert verdict("partial", 60.0, 60.0) == QUALITATIVE
+    assert verdict("absent", 60.0, 60.0) == NOT_REPRODUCED
+    # windows: both ends within 10 % of max(|hi - lo|, |hi|) = 82
+    assert verdict("exact", (60.0, 82.0), (52.0, 85.0)) == REPRODUCED
+    assert verdict("exact", (60.0, 82.0), (71.0, 117.0)) == QUALITATIVE
+    with pytest.raises(ValueError, match="feature"):
+        verdict("maybe")
+
+
+def test_markdown_table():
+    rows = reproduction_table(paper_like_facts())
+    md = table_markdown(rows, "T")
+    assert md.startswith("# T")
+    assert "Verdicts: 27 reproduced, 0 qualitative, 0 not reproduced" in md
+    assert md.count("\n| 7.") == 27
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["planes", "--v0", "10"],
+        ["planes", "--planes", "speed"],
+        ["paper", "--atlas-points", "1"],
+        ["paper", "--params", "/nonexistent/uav.toml"],
+    ],
+)
+def test_cli_bad_input_exits_2(argv, capsys, tmp_path):
+    from validation.cmd_planes import main
+
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0]
