@@ -68,9 +68,15 @@ B2 = {**B1, "tyre_m_kb": 0.8}
 B3 = {**B2, "C_D0": 0.054}
 # C1: B3 with a slightly higher nose sliding floor (LP4 into 0.55-0.6 at 77 m/s)
 C1 = {**B3, "tyre_n_floor": 0.51}
+# C2*: C1 with a weaker elevator moment (nose loaded up to 125 m/s), compensated by the fin and
+# a more destabilising wing-body yaw moment (BT below 72 m/s)
+C2a = {**C1, "C_m0": 0.045, "k_r": 2.0, "C_nb": -0.1}
+C2b = {**C2a, "C_D0": 0.055}
+C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
 
 CANDIDATES: dict[str, dict[str, float]] = {
     "spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2, "B1": B1, "B2": B2, "B3": B3, "C1": C1,
+    "C2a": C2a, "C2b": C2b, "C2c": C2c,
 }  # fmt: skip
 
 
@@ -197,6 +203,8 @@ def main(argv: list[str] | None = None) -> int:
             cls = classify_structure(st) if st["status"] != "error" else "error"
             print(f"  {V0:5.1f} {cls:28s} {_fmt_points(st)}")
         safe = n.replace(":", "_").replace("=", "").replace("+", "_").replace("/", "_")
+        if args.tag and not safe.startswith(args.tag):
+            safe = f"{args.tag}_{safe}"  # a tagged run never overwrites an untagged result
         with open(RESULTS / f"{safe}.json", "w", encoding="utf-8") as fh:
             json.dump({"name": n, "base_file": SPEC_PARAMETER_FILE, **r}, fh, indent=1,
                       default=str)  # fmt: skip

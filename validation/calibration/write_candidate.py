@@ -51,8 +51,9 @@ REASONS: dict[str, tuple[str, str]] = {
     "Iz": ("scaled with the mass (8000 -> 6500 kg)", "scaled with mass"),
     "C_m0": (
         "nose-up pitching moment (elevator held up) unloads the nose with speed: moves "
-        "LP1 right; 0.06 instead of Z3's 0.12 keeps the nose loaded to 125 m/s and the "
-        "Fig. 4 structure up to V0 = 82",
+        "LP1 right and sets the top of the V0 window; 0.06 instead of Z3's 0.12 keeps the "
+        "Fig. 4 structure up to V0 = 82 and the nose loaded to 110 m/s (1.0 kN; the nose "
+        "lifts off before 125 m/s)",
         "0-0.15",
     ),
     "C_nb": ("wing-body yaw moment due to sideslip (spec 13, Z3)", "-0.1 to +0.02 1/rad"),
