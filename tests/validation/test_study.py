@@ -361,3 +361,12 @@ def test_attractor_runs_for_fig4(study, tmp_path):
     assert big.attractor == "liftoff", big.message
     files = plot_fig4(study, tmp_path / "f4.png", attractors=runs)
     assert all(f.stat().st_size > 1000 for f in files)
+
+
+def test_registered_in_the_uavbif_cli(tmp_path, capsys):
+    from validation.cli import main
+
+    assert main(["continue", "--theta-max", "-1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uavbif continue: error:") and "--theta-max" in err
+    assert len(err.strip().splitlines()) == 1
