@@ -85,15 +85,16 @@ def _save(fig: Figure, stem: Path) -> list[Path]:
 
 
 def _zoom_theta(plane: Plane) -> float:
-    """Right end of the zoom panel [rad]: 1.5 × the largest small-θ landmark (≥ 0.02)."""
-    marks = [p.theta for p in plane.points if p.in_range and p.theta < 0.5]
-    for c in plane.curves:
-        if len(c) and c.starts and "@" not in c.starts[0]:
-            i = np.argmin(np.abs(c.value - plane.base_value))
-            if 0.0 <= c.theta[i] < 0.5:
-                marks.append(float(c.theta[i]))
-    top = max(marks, default=0.0)
-    return float(min(math.pi / 2, max(0.02, 1.5 * top)))
+    """Right end of the zoom panel [rad]: 3 × the largest small-θ codimension-2 point (or
+    1.5 × the base crossings of the curves from the base branch), at least 0.02 rad."""
+    marks = [p.theta for p in plane.points if p.in_range and p.theta < 0.3]
+    if not marks:
+        for c in plane.curves:
+            if len(c) and any("@" not in s for s in c.starts):
+                i = int(np.argmin(np.abs(c.value - plane.base_value)))
+                if 0.0 <= c.theta[i] < 0.5:
+                    marks.append(1.5 / 3.0 * float(c.theta[i]))
+    return float(min(math.pi / 2, max(0.02, 3.0 * max(marks, default=0.0))))
 
 
 def _shade_atlas(ax, plane: Plane, theta_max: float) -> None:

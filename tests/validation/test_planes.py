@@ -1,0 +1,238 @@
+"""Tests of the two-parameter study (validation.planes) and its figures.
+
+References: the stored structure of spec_parameters() in tests/data/planes_reference.json
+(produced by validation.planes.plane_structure; tolerance, reason and date per value), the
+independent prototype of model_spec §8 (one-parameter folds/Hopf points at V0 = 60 and 72 m/s),
+closed forms (crossings of a parabola), and the defining properties of the located points
+checked with numpy's own eigenvalues (BT: double zero eigenvalue; CP: an extremum of V0 along
+the fold curve; GH: a sign change of l1 along the Hopf curve).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reduced_model import spec_parameters
+from validation.planes import (
+    AtlasInterval,
+    PlaneCurve,
+    plane_problem,
+    plane_structure,
+    two_parameter_study,
+)
+
+REFERENCE = json.loads(
+    (Path(__file__).parents[1] / "data" / "planes_reference.json").read_text("utf-8")
+)
+
+
+@pytest.fixture(scope="module")
+def v0_study():
+    # One plane, narrowed to the window with CP, BT and GH of the spec set; coarse atlas.
+    return two_parameter_study(
+        spec_parameters(), planes=("V0",), atlas_points=6, sections={}, bounds={"V0": (55.0, 80.0)}
+    )
+
+
+@pytest.fixture(scope="module")
+def failing_study():
+    # C_m0 = 0.06 lifts the nose off at straight runs above ~92 m/s: no trim exists there, so
+    # every curve that climbs in V0 must stop part-way (the model raises; the study turns it
+    # into a failed evaluation) and the atlas rows up there fail.
+    return two_parameter_study(
+        spec_parameters().replace(C_m0=0.06), planes=("V0",), atlas_points=4, sections={},
+        bounds={"V0": (70.0, 110.0)},
+    )  # fmt: skip
+
+
+def _assert_structure(plane, case: dict) -> None:
+    s = plane_structure(plane)
+    for kind in ("LP", "HB"):
+        assert [c["starts"] for c in s["curves"][kind]] == [
+            c["starts"] for c in case["curves"][kind]
+        ], kind
+        assert all(c["status"] == "ok" for c in s["curves"][kind])
+    assert s["codim2_counts"] == case["codim2_counts"]
+    for got, ref in zip(s["codim2"], case["codim2"], strict=True):
+        assert got["kind"] == ref["kind"]
+        assert got["curves"] == ref["curves"]
+        assert got["converged"]
+        for key in ("theta", "value", "V"):
+            r = ref[key]
+            assert abs(got[key] - r["value"]) <= r["tol"], (got["kind"], key, got[key], r)
+
+
+def test_v0_plane_structure_matches_reference(v0_study):
+    plane = v0_study.plane("V0")
+    _assert_structure(plane, REFERENCE["cases"]["V0_55_80"])
+    # LP1 and LP2 are on one fold curve (through the cusp): one curve, both starts
+    (fold,) = plane.curves_of("LP")
+    assert fold.starts == ("LP1", "LP2")
+
+
+def test_located_points_have_their_defining_property(v0_study):
+    plane = v0_study.plane("V0")
+    prob, _ = plane_problem(spec_parameters(), 77.0)
+    (fold,) = plane.curves_of("LP")
+    (hopf,) = plane.curves_of("HB")
+    (bt,) = plane.points_of("BT")
+    (cp,) = plane.points_of("CP")
+    (gh,) = plane.points_of("GH")
+    # BT: two eigenvalues of f_x vanish (numpy eigenvalues at the located point)
+    sp = next(s for s in fold.curve.special_points if s.kind == "BT")
+    ev = np.linalg.eigvals(prob.jac_x(np.array(sp.x), np.array(sp.p)))
+    scale = float(np.max(np.abs(ev)))
+    small = np.sort(np.abs(ev))[:2]
+    assert np.all(small <= 1e-6 * scale), (small, scale)
+    # ... and there the Hopf curve turns into a neutral-saddle curve (kappa changes sign)
+    k = int(np.flatnonzero(hopf.hopf[:-1] != hopf.hopf[1:])[0])
+    assert (
+        min(hopf.value[k], hopf.value[k + 1]) - 0.5
+        <= bt.value
+        <= max(hopf.value[k], hopf.value[k + 1]) + 0.5
+    )
+    # CP: V0 along the fold curve has its extremum there (the two fold sheets meet)
+    i = int(np.argmin(np.abs(fold.theta - cp.theta) + np.abs(fold.value - cp.value) / 100.0))
+    lo, hi = max(i - 5, 0), min(i + 6, len(fold))
+    assert abs(np.min(fold.value[lo:hi]) - cp.value) <= 0.05
+    # GH: l1 changes sign along the Hopf curve next to it
+    l1 = hopf.l1
+    flips = np.flatnonzero(np.isfinite(l1[:-1]) & np.isfinite(l1[1:]) & (l1[:-1] * l1[1:] < 0))
+    assert any(abs(0.5 * (hopf.value[j] + hopf.value[j + 1]) - gh.value) <= 1.0 for j in flips)
+
+
+def test_atlas_agrees_with_curves(v0_study):
+    plane = v0_study.plane("V0")
+    check = plane.check
+    tol = REFERENCE["cases"]["V0_55_80"]["atlas_max_theta_error"]["value"]
+    assert check.agrees, check.to_dict()
+    assert check.max_theta_error <= tol
+    # every atlas row's LPs and steering HBs were matched (6 rows: 55..80 m/s)
+    n_points = sum(
+        1 for r in plane.atlas.rows for p in r.points if p.kind == "LP" or p.mode == "steering"
+    )
+    assert len(check.matched) == n_points > 0
+
+
+def test_atlas_rows_match_the_section8_prototype(v0_study):
+    # model_spec §8 (independent prototype): V0 = 60: no fold, Hopf at 0.0101 @ 44.2 and
+    # 0.0421 @ 19.5 m/s. The prototype uses a numerical Jacobian and rounds to 3 digits; at
+    # 77 m/s the two codes agree to 1e-3, at 60 m/s within 3 %: tolerance 5 %.
+    row = next(r for r in v0_study.plane("V0").atlas.rows if abs(r.value - 60.0) < 1e-9)
+    assert row.theta_of("LP") == []
+    hb = sorted(row.theta_of("HB"))
+    assert len(hb) == 2
+    assert hb[0] == pytest.approx(0.0101, rel=0.05)
+    assert hb[1] == pytest.approx(0.0421, rel=0.05)
+    # between the two Hopf points no steady turn is stable: a cycle or none
+    kinds = {row.kind_at(t) for t in np.linspace(hb[0] + 1e-4, hb[1] - 1e-4, 5)}
+    assert kinds <= {"cycle", "none"}
+    assert row.kind_at(0.5 * hb[0]) == "one"
+
+
+def test_atlas_intervals_cover_the_steering_range(v0_study):
+    for row in v0_study.plane("V0").atlas.rows:
+        assert row.status in ("ok", "partial")
+        iv = row.intervals
+        assert iv[0].theta_lo == 0.0 and iv[-1].theta_hi == pytest.approx(math.pi / 2)
+        for a, b in itertools.pairwise(iv):
+            assert a.theta_hi == b.theta_lo
+            assert a.kind != b.kind or a.n_stable != b.n_stable  # merged when equal
+        assert all(i.n_stable >= 0 for i in iv)
+
+
+def test_failing_curves_keep_their_points(failing_study):
+    plane = failing_study.plane("V0")
+    assert plane.status == "partial"
+    assert failing_study.status == "partial"
+    assert plane.curves, "curves from the base branch must still be produced"
+    for c in plane.curves:
+        assert c.status == "partial", c.message
+        assert "NEWTON_FAILED" in c.message
+        assert len(c) > 10
+        # the points up to the failure are kept; it is where the trim stops existing
+        assert 85.0 < float(np.max(c.value)) < 96.0
+        assert float(np.min(c.value)) == pytest.approx(70.0)  # the other end is normal
+    rows = {round(r.value, 3): r for r in plane.atlas.rows}
+    assert rows[70.0].status == "ok" and rows[83.333].status == "ok"
+    for v in (96.667, 110.0):
+        assert rows[v].status == "failed"
+        assert "no straight-run trim" in rows[v].message
+    # the atlas check runs on the rows that exist
+    assert plane.check.agrees, plane.check.to_dict()
+
+
+def test_figures_are_written_for_a_failed_plane(failing_study, tmp_path):
+    from validation.figures_planes import write_plane_figures
+
+    files = write_plane_figures(failing_study, tmp_path)
+    assert {f.suffix for f in files} == {".png", ".svg"}
+    for f in files:
+        assert f.stat().st_size > 1000
+
+
+def test_crossings_closed_form():
+    # value = t^2 along theta = t: crossings of value = 0.3 at theta = ±sqrt(0.3). Linear
+    # interpolation error bound: h_v^2 max|d2theta/dv2| / 8 with h_v ≈ 2 sqrt(0.3) h ≈ 0.011
+    # and |d2theta/dv2| = 1 / (4 v^1.5) ≈ 1.52: 2.3e-5.
+    t = np.linspace(-1.0, 1.0, 201)
+    c = PlaneCurve("F1", "LP", ("LP1",), t, t**2, 10.0 + t, np.ones(t.size, bool),
+                   np.full(t.size, np.nan), "ok", "")  # fmt: skip
+    got = sorted(th for th, _ in c.crossings(0.3))
+    assert got == pytest.approx([-math.sqrt(0.3), math.sqrt(0.3)], abs=2.5e-5)
+    # a speed floor removes the crossing below it; the Hopf mask removes masked segments
+    assert len(c.crossings(0.3, V_floor=10.0)) == 1
+    hopf = t > 0.0
+    ch = PlaneCurve("H1", "HB", ("HB1",), t, t**2, 10.0 + t, hopf, np.full(t.size, -1.0), "ok",
+                    "")  # fmt: skip
+    assert [round(th, 3) for th, _ in ch.crossings(0.3)] == [round(math.sqrt(0.3), 3)]
+    assert c.in_range.sum() == (t >= 0).sum()
+
+
+def test_interval_kinds():
+    assert AtlasInterval(0, 1, 1).kind == "one"
+    assert AtlasInterval(0, 1, 2).kind == "several"
+    assert AtlasInterval(0, 1, 0).kind == "none"
+    assert AtlasInterval(0, 1, 0, stable_cycle=True).kind == "cycle"
+    assert AtlasInterval(0, 1, 1, stable_cycle=True).kind == "one"  # a stable turn coexists
+    assert AtlasInterval(0, 1, 0, stop=True).kind == "stop"
+
+
+def test_bad_input_is_refused():
+    p = spec_parameters()
+    with pytest.raises(ValueError, match="unknown plane 'speed'"):
+        two_parameter_study(p, planes=("speed",))
+    with pytest.raises(ValueError, match="atlas_points"):
+        two_parameter_study(p, planes=("mu",), atlas_points=1)
+    with pytest.raises(ValueError, match="V0 must be"):
+        two_parameter_study(p, V0=-3.0)
+    with pytest.raises(ValueError, match="bounds of 'mu'"):
+        two_parameter_study(p, planes=("mu",), bounds={"mu": (0.05, 0.01)})
+
+
+def test_plane_outside_its_bounds_is_skipped_with_a_note():
+    st = two_parameter_study(spec_parameters(), planes=("mu",), atlas_points=None, sections={},
+                             bounds={"mu": (0.03, 0.07)})  # fmt: skip
+    assert st.planes == ()
+    assert "outside [0.03, 0.07]: skipped" in st.message
+
+
+@pytest.mark.slow
+def test_full_study_structure_matches_reference():
+    st = two_parameter_study(spec_parameters(), atlas_points=40)
+    for name in ("V0", "rudder_area", "mu"):
+        plane = st.plane(name)
+        _assert_structure(plane, REFERENCE["cases"][f"{name}_full"])
+        check = plane.check
+        assert not check.atlas_only, (name, check.atlas_only)
+        # crossings absent from the atlas branch may only lie on curves seeded inside the
+        # plane (solution branches not connected to the straight trim at those values)
+        seeded = {c.label for c in plane.curves if all("@" in s for s in c.starts)}
+        assert {c[4] for c in check.curve_only} <= seeded, (name, check.curve_only)
+        assert check.max_theta_error <= 2e-4 + 0.02 * 0.04  # rtol 2 % of θ ≲ 0.04 near folds
