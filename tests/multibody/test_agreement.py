@@ -7,7 +7,7 @@ V0). The two formulations differ on purpose in the unsprung piston masses (``m_p
 not the strut, so the strokes, the ride height and the roll stiffness differ slightly. The last
 test shows that the differences shrink when those masses are made small.
 
-Points (the pinned parameter set of ``data/multibody_uav.toml``, a copy of the shipped defaults):
+Points (the frozen spec set, ``reduced_model.spec_parameters()``):
 
 * ``slow``: V0 = 60 m/s, θ = 0.1 rad, released at 12 m/s: settles on the slow, small-radius branch.
   Released at 60 m/s the same step spins both models into a ground loop (no steady turn).
@@ -24,9 +24,8 @@ import pytest
 
 pytest.importorskip("exudyn")
 
-from multibody_params import pinned_parameters
-
 from multibody import reduced_state, simulate
+from reduced_model import spec_parameters as pinned_parameters
 from reduced_model.model import REDUCED_STATES, GroundModel
 from reduced_model.timeseries import TestPoint, classify
 

@@ -15,10 +15,9 @@ import pytest
 
 pytest.importorskip("exudyn")
 
-from multibody_params import pinned_parameters
-
 from multibody import simulate
 from multibody._laws import Laws
+from reduced_model import spec_parameters as pinned_parameters
 from reduced_model.model import GroundModel
 from reduced_model.simulate import SimulationLimits
 from reduced_model.timeseries import RunStatus, TestPoint, classify
