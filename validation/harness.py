@@ -1028,23 +1028,39 @@ def _mode_groups(ev: np.ndarray) -> list[complex]:
     return out
 
 
+SLOW_MODE_LIMIT = 2.0
+"""|λ| [1/s] below which a Jacobian eigenvalue belongs to the slow speed–sideslip–yaw
+dynamics (the steering modes: |λ| ~ 0.01–1 1/s); the strut, tyre and roll modes are faster
+than 4 1/s with the shipped parameters."""
+
+
+def slow_mode(eigenvalues: np.ndarray) -> complex | None:
+    """The rightmost eigenvalue of the slow (lateral/speed) dynamics, one per pair (Im >= 0)."""
+    slow = [e for e in _mode_groups(eigenvalues) if abs(e) < SLOW_MODE_LIMIT]
+    return slow[0] if slow else None
+
+
 def _fit_window(pred: Prediction, ts: TimeSeries) -> tuple[float, float, int, float]:
     """Window [t0, t1], model order and largest sample spacing of the dominant-mode fit.
 
-    The window starts once the second-slowest mode has decayed by e^-6 relative to the
-    slowest (after at least 10 s of the step) and lasts 6 time constants of the slowest (up to
-    the end of the run): the slowest mode then dominates and the response is linear.
+    The target is :func:`slow_mode`. Every mode that decays no faster than 1.5 times the
+    target is fitted with it (order = their count, a pair counting 2); the window starts once
+    the faster modes have decayed by e^-6 relative to the target (and at least 10 s after the
+    step, where the response is linear) and lasts 6 time constants of the target (up to the
+    end of the run); the sampling resolves the fastest fitted frequency.
     """
     modes = _mode_groups(pred.eigenvalues)
-    lam1 = modes[0]
-    s1 = abs(lam1.real)
-    s2 = abs(modes[1].real) if len(modes) > 1 else 10.0 * s1
+    target = slow_mode(pred.eigenvalues)
+    assert target is not None
+    s_t = abs(target.real)
+    inc = [m for m in modes if abs(m.real) <= 1.5 * s_t or m == target]
+    exc = [abs(m.real) for m in modes if m not in inc]
     t_step = float(ts.metadata.get("test_point", {}).get("t_step", 2.0))
-    gap = max(s2 - s1, 1e-6)
+    gap = max(min(exc) - s_t, 1e-6) if exc else 10.0 * s_t
     t0 = t_step + max(10.0, 6.0 / gap)
-    t1 = min(float(ts.t[-1]), t0 + 6.0 / max(s1, 1e-6))
-    order = 2 if abs(lam1.imag) > 0 else 1
-    dt_max = 0.3 / max(abs(lam1), 1e-9)
+    t1 = min(float(ts.t[-1]), t0 + 6.0 / max(s_t, 1e-6))
+    order = sum(2 if abs(m.imag) > 0 else 1 for m in inc)
+    dt_max = 0.3 / max(max(abs(m) for m in inc), 1e-9)
     return t0, t1, order, dt_max
 
 
@@ -1060,7 +1076,9 @@ def mode_checks(
     """
     if prediction.kind != "steady" or prediction.eigenvalues.size == 0:
         return (), None
-    lam_J = _mode_groups(prediction.eigenvalues)[0]
+    lam_J = slow_mode(prediction.eigenvalues)
+    if lam_J is None:
+        return (), None
     fits: list[ModeFit] = []
     found: dict[str, complex] = {}
     for run in (reduced_run, multibody_run):
@@ -1094,7 +1112,8 @@ def mode_checks(
         er,
         em,
         ok,
-        "rightmost Jacobian eigenvalue vs the nearest one fitted to the approach (|dλ|/|λ|)",
+        "rightmost slow (|λ| < 2/s) Jacobian eigenvalue vs the nearest one fitted to the "
+        "approach to the steady turn (|dλ|/|λ|)",
     )
     return tuple(fits), check
 
@@ -1226,29 +1245,67 @@ def _regions(study: Any) -> list[_Region]:
     return out
 
 
-def _candidates(study: Any, region: _Region, model: GroundModel) -> list[tuple[float, float]]:
+def _settles_in(V_eq: float, V_init: float, sigma: float, t_end: float) -> bool:
+    """Whether an exponential approach at rate ``sigma`` [1/s] (the rightmost eigenvalue) from
+    an offset |V_init - V_eq| (plus 1 % of V_eq for the turn-in transient) can meet the steady
+    test of :data:`CLASSIFY_OPTIONS` before ``t_end`` (window included); skips hopeless runs."""
+    if not sigma < 0.0:
+        return False
+    d0 = abs(V_init - V_eq) + 0.01 * V_eq
+    tol = CLASSIFY_OPTIONS["steady_rtol"] * V_eq
+    t_needed = 2.0 + max(0.0, math.log(d0 / tol)) / -sigma + CLASSIFY_OPTIONS["window"]
+    return t_needed <= t_end
+
+
+def _candidates(
+    study: Any, region: _Region, model: GroundModel, t_end: float = DEFAULT_T_END
+) -> list[tuple[float, float]]:
     """(θ, V_init) candidates of a region, most preferred first (not yet screened)."""
     width = region.hi - region.lo
     out: list[tuple[float, float]] = []
     if region.kind == "steady":
-        fracs = (0.5, 0.3, 0.7, 0.15, 0.85) if region.lo > 0 else (0.5, 0.3, 0.7, 0.15)
-        for f in fracs:
-            th = region.lo + f * width
+        seg = next(s for s in study.segments if s.label == region.label)
+        hopf = {sp.label: sp.theta for sp in study.special_points if sp.kind == "HB"}
+        ends = [t for t in (seg.left, seg.right) if t in hopf]
+        if ends:
+            # Next to a Hopf point: two points close to it (where the steering mode's decay
+            # rate is small, for the growth-rate sign check), then spread out.
+            a = hopf[ends[0]]
+            b = region.hi if abs(a - region.lo) <= abs(a - region.hi) else region.lo
+            thetas = [a + f * (b - a) for f in (0.05, 0.12, 0.3, 0.6, 0.85)]
+        elif region.lo > 0:
+            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.85)]
+        else:
+            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15)]
+        for th in thetas:
             eqs = [e for e in equilibria_at(study, th, model) if e.segment == region.label]
             if not eqs:
                 continue
             Ve = eqs[0].V
-            # A-like (just below the steady speed), B-like (well below), then around it.
-            for g in (0.975, 0.75, 1.03, 0.9, 0.6, 1.1):
-                out.append((th, Ve * g))
+            sigma = float(np.max(eqs[0].eigenvalues.real))
+            # A-like (just below the steady speed), B-like (well below), then around it; low
+            # starts last (a step at low speed and large angle can bring the aircraft to rest).
+            for g in (0.975, 0.75, 1.03, 0.9, 0.5, 0.6, 1.1, 0.35):
+                if _settles_in(Ve, Ve * g, sigma, t_end):
+                    out.append((th, Ve * g))
     else:
-        for f in (0.5, 0.3, 0.7):
-            th = region.lo + f * width
+        # In the half of the stable stretch nearer the Hopf point: toward its other end the
+        # family approaches a canard explosion / homoclinic orbit where the period and the
+        # extremes are hypersensitive to everything (model_spec §7.6).
+        hb = next((sp for sp in study.special_points if f"C({sp.label})" == region.label), None)
+        near_hi = hb is None or abs(hb.theta - region.hi) <= abs(hb.theta - region.lo)
+        for f in (0.6, 0.8, 0.7, 0.9):
+            th = region.lo + (f if near_hi else 1.0 - f) * width
             cyc = [c for c in _cycles_at(study, th) if c.family == region.label]
             if not cyc:
                 continue
             v = cyc[0].values
-            for g in (1.0, 0.97, 1.03, 0.9, 1.1, 0.8, 1.25):
+            # Started below the cycle's speed range (the constant thrust then accelerates
+            # the aircraft into it): a step at the cycle's own speed tends to lift the inner
+            # main wheel in the first seconds of the turn.
+            for g in (0.85, 0.6, 0.45, 0.75, 0.95):
+                out.append((th, g * v["V_min"]))
+            for g in (1.0, 1.1):
                 out.append((th, g * 0.5 * (v["V_min"] + v["V_max"])))
     return out
 
@@ -1277,6 +1334,8 @@ def _robust_prediction(
 
 
 _NAMES = "ABCDEFGH"
+MAX_REJECTED = 8
+"""Rejected check runs after which a region stops being screened (it is then reported short)."""
 
 
 def _allocation(regions: Sequence[_Region], n: int) -> dict[str, int]:
@@ -1354,7 +1413,7 @@ def choose_test_points(
     for reg in regions:
         cands = []
         seen = set()
-        for th, vi in _candidates(study, reg, model):
+        for th, vi in _candidates(study, reg, model, t_end):
             key = (round(th, 9), round(vi, 6))
             if key in seen:
                 continue
@@ -1364,6 +1423,7 @@ def choose_test_points(
                 cands.append((th, vi, pred))
         pending[reg.label] = cands
     need = dict(alloc)
+    rejected: dict[str, int] = {}
     rounds = 0
     while any(need[r] > 0 and pending[r] for r in need) and rounds < 6:
         rounds += 1
@@ -1413,6 +1473,7 @@ def choose_test_points(
         else:
             results = [None] * len(batch)
         for (reg, vp), ts in zip(batch, results, strict=True):
+            rejected[reg.label] = rejected.get(reg.label, 0)
             ok, why = True, "not verified"
             if ts is not None:
                 o = _classify(ts, vp.prediction)
@@ -1430,6 +1491,10 @@ def choose_test_points(
             if ok and need[reg.label] > 0:
                 chosen.append((reg, vp, ts))
                 need[reg.label] -= 1
+            elif not ok:
+                rejected[reg.label] += 1
+                if rejected[reg.label] >= MAX_REJECTED:  # keep the screening within budget
+                    pending[reg.label] = []
     short = {r: k for r, k in need.items() if k > 0}
     # A region left short gives its slots to the others (a second pass, same rules).
     if short and rounds < 8:
@@ -1463,8 +1528,8 @@ def choose_extra(
     got: list[tuple[_Region, ValidationPoint, TimeSeries | None]] = []
     while spare > 0 and any(pending[d.label] for d in donors):
         batch = []
-        for d in donors:
-            if pending[d.label] and len(batch) < spare:
+        for d in donors * 2:  # up to two candidates per donor and batch (parallel runs)
+            if pending[d.label] and len(batch) < 2 * spare:
                 th, vi, pred = pending[d.label].pop(0)
                 batch.append(
                     (
@@ -1648,7 +1713,9 @@ def hopf_sign_check(study: Any, results: Sequence[PointResult]) -> Check | None:
             fit = next((f for f in r.mode_fits if f.source == "multibody" and f.ok), None)
             if fit is None or not fit.eigenvalues.size:
                 continue
-            lam_J = _mode_groups(p.eigenvalues)[0]
+            lam_J = slow_mode(p.eigenvalues)
+            if lam_J is None:
+                continue
             lam_f = complex(fit.eigenvalues[int(np.argmin(np.abs(fit.eigenvalues - lam_J)))])
             side.append(
                 (abs(r.point.steer_angle - hb.theta), r.point.steer_angle, lam_f.real, lam_J.real)

@@ -114,27 +114,37 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
             x0 = p.steer_angle if (k == 0 or p.steer_angle > 0) else math.nan
             ok = r.passed
             colour = "#1a9641" if ok else "#d7191c"
-            ax.plot(x0, p.V_init, "o", ms=9, mfc="#ffd92f", mec="k", zorder=9)
+            ax.plot(x0, p.V_init, "o", ms=6, mfc="#ffd92f", mec="k", zorder=9)
             ax.annotate(
                 p.name,
                 (x0, p.V_init),
-                xytext=(-12, 6),
+                xytext=(-11, 4),
                 textcoords="offset points",
                 fontsize=10,
                 weight="bold",
                 zorder=10,
             )
             vm, vr = _final_V(r, "multibody"), _final_V(r, "reduced")
+            if math.isfinite(vr):
+                ax.plot(x0, vr, "_", ms=16, mew=2, color=_RED, zorder=9)
             if math.isfinite(vm):
+                # A visible arrow even when the run ends close to where it started: drawn from
+                # the start to the end, with the end marked as a star.
                 ax.annotate(
                     "",
                     xy=(x0, vm),
                     xytext=(x0, p.V_init),
                     zorder=8,
-                    arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.4},
+                    arrowprops={
+                        "arrowstyle": "-|>",
+                        "color": colour,
+                        "lw": 1.6,
+                        "shrinkA": 3,
+                        "shrinkB": 0,
+                        "mutation_scale": 12,
+                    },
                 )
-            if math.isfinite(vr):
-                ax.plot(x0, vr, "_", ms=14, mew=2, color=_RED, zorder=9)
+                ax.plot(x0, vm, "*", ms=9, color=colour, mec="k", mew=0.5, zorder=10)
         if k == 1:
             pos = th[th > 0]
             ax.set_xscale("log")
@@ -145,7 +155,8 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
             ax.set_xlim(0.0, th.max() if th.size else 1.6)
             ax.set_title(
                 f"Steady turns at V0 = {study.V0:g} m/s and the test points "
-                "(arrow: multibody end, green = agrees; blue bar: reduced end)",
+                "(● start at V_init, ★ multibody end: green agrees, red does not; "
+                "blue bar: reduced end)",
                 fontsize=9,
             )
         ax.set_ylim(0.0, 1.08 * max(float(study.V0), float(V.max()) if V.size else 1.0))
