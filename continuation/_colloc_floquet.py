@@ -36,7 +36,7 @@ _COUPLING_TOL = 1e-12
 # ones may stay inside a cluster (solved as a small dense block) of span at most _CLUSTER_SPAN.
 _SEPARATION = np.log(1e3)
 _CLUSTER_SPAN = np.log(1e8)
-_MAX_SWEEPS = 60
+_MAX_SWEEPS = 25
 # Plain product when prod ||M_j||_F <= 1e4 (errors ~ K eps 1e4 ~ 1e-10).
 _LOG_PLAIN_PRODUCT = np.log(1e4)
 # Multipliers below this modulus matter only as "deep inside the circle" (stability, tests).
