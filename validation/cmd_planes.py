@@ -96,6 +96,9 @@ def _common(p: argparse.ArgumentParser, out: str) -> None:
         metavar="N",
         help="second-parameter values of the stability atlas per plane (default 40)",
     )
+    p.add_argument(
+        "--no-sections", action="store_true", help="skip the one-parameter sections (Figs. 8, 11)"
+    )
     p.add_argument("--no-plots", action="store_true", help="write the data files only")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
@@ -217,6 +220,7 @@ def run_planes(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     study = two_parameter_study(
         params, V0=args.v0, planes=args.planes, atlas_points=args.atlas_points,
+        sections={} if args.no_sections else None,
         progress=None if args.quiet else _Progress("planes"),
     )  # fmt: skip
     files = _write_study(study, out, path, not args.no_plots)
@@ -242,6 +246,7 @@ def run_paper(args: argparse.Namespace) -> int:
                           settings=ATLAS_BRANCH_SETTINGS)  # fmt: skip
     study = two_parameter_study(
         params, V0=args.v0, planes=args.planes, atlas_points=args.atlas_points, base=base,
+        sections={} if args.no_sections else None,
         progress=None if args.quiet else _Progress("paper"),
     )  # fmt: skip
     facts = paper_facts(study)

@@ -9,6 +9,7 @@ structure "qualitative". The CLI's bad-input paths exit with status 2 before any
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 
@@ -163,3 +164,24 @@ def test_cli_bad_input_exits_2(argv, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0]
+
+
+def test_cli_planes_writes_its_files(tmp_path, capsys):
+    import json
+
+    from validation.cmd_planes import main
+
+    spec = Path(__file__).parents[2] / "reduced_model" / "spec_uav.toml"
+    argv = ["planes", "--params", str(spec), "--planes", "mu", "--atlas-points", "3",
+            "--no-sections", "--no-plots", "--quiet", "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    doc = json.loads((tmp_path / "planes.json").read_text("utf-8"))
+    (plane,) = doc["planes"]
+    assert plane["parameter"] == "mu" and plane["status"] == "ok"
+    assert [c["kind"] for c in plane["curves"]] == ["LP", "LP", "HB"]
+    assert len(plane["atlas"]["rows"]) == 3
+    assert plane["check"]["agrees"]
+    header = (tmp_path / "curves_mu.csv").read_text("utf-8").splitlines()[0]
+    assert header == "curve,kind,theta,mu,V,hopf,l1"
+    assert (tmp_path / "atlas_mu.csv").exists()
+    assert "plane (theta_l, mu): ok" in capsys.readouterr().out
