@@ -341,7 +341,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--theta-max", type=float, default=1.5, help="[rad]")
     ap.add_argument("--v-min", type=float, default=5.0, help="[m/s]")
     ap.add_argument("--v-max", type=float, default=85.0, help="[m/s]")
-    ap.add_argument("--t-end", type=float, default=4000.0, help="longest run [s]")
+    ap.add_argument("--t-end", type=float, default=3000.0, help="longest run [s]")
     ap.add_argument("--stop-speed", type=float, default=0.02,
                     help="a run ends as 'stopped' below this speed [m/s]")  # fmt: skip
     ap.add_argument("--window", type=float, default=60.0, help="settle window [s]")
@@ -349,6 +349,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--orbits", type=int, default=DEFAULT_CYCLE_SETTINGS.max_steps,
                     help="maximum orbits per cycle family")  # fmt: skip
+    ap.add_argument("--progress", action="store_true", help="one line per run on stderr")
     args = ap.parse_args(argv)
     if args.n_theta < 1 or args.n_v < 1 or not 0 < args.theta_min <= args.theta_max <= math.pi / 2:
         ap.error("need n-theta, n-v >= 1 and 0 < theta-min <= theta-max <= pi/2")
@@ -387,8 +388,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [(params, V0, float(thetas[i]), float(V_inits[j]), args.t_end, args.window,
              args.t_step, args.stop_speed) for i, j in cells]  # fmt: skip
     t0 = time.perf_counter()
+    runs = {}
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
-        runs = dict(zip(cells, pool.map(run_cell, jobs, chunksize=1), strict=True))
+        for k, (c, r) in enumerate(zip(cells, pool.map(run_cell, jobs, chunksize=1), strict=True)):
+            runs[c] = r
+            if args.progress:
+                print(f"  run {k + 1}/{len(cells)} theta {thetas[c[0]]:.4g} V_init "
+                      f"{V_inits[c[1]]:.4g}: {r['status']} {r['kind']} t {r['t_final']:.5g} "
+                      f"V {r['V_final']:.5g} ({time.perf_counter() - t0:.0f} s)",
+                      file=sys.stderr, flush=True)  # fmt: skip
     t_brute = time.perf_counter() - t0
     brute = {c: brute_class(diagram, thetas[c[0]], r) for c, r in runs.items()}
     statuses = Counter(r["status"] if r["status"] != "completed" else r["kind"]
