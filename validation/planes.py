@@ -69,6 +69,7 @@ __all__ = [
     "PlaneStudy",
     "compare_atlas",
     "plane_problem",
+    "plane_structure",
     "row_from_study",
     "stability_atlas",
     "two_parameter_study",
@@ -934,6 +935,41 @@ def compare_atlas(
     return AtlasCheck(tuple(matched), tuple(atlas_only), tuple(curve_only), worst)
 
 
+def plane_structure(plane: Plane) -> dict[str, Any]:
+    """The structure of a plane as plain data (the content of the stored references).
+
+    Curve counts by kind with their starting labels and statuses; the codimension-2 points
+    with θ_l ∈ [0, π/2] (kind, θ_l, value, V, curves) and their counts by kind; the atlas
+    check (agreement, number of matches, largest θ_l difference).
+    """
+    pts = [p for p in plane.points if p.in_range]
+    counts: dict[str, int] = {}
+    for p in pts:
+        counts[p.kind] = counts.get(p.kind, 0) + 1
+    return {
+        "parameter": plane.parameter,
+        "bounds": list(plane.bounds),
+        "curves": {
+            kind: [{"starts": list(c.starts), "status": c.status} for c in plane.curves_of(kind)]
+            for kind in ("LP", "HB")
+        },
+        "codim2_counts": counts,
+        "codim2": [
+            {
+                "kind": p.kind,
+                "label": p.label,
+                "theta": p.theta,
+                "value": p.value,
+                "V": p.V,
+                "curves": list(p.curves),
+                "converged": p.converged,
+            }
+            for p in pts
+        ],
+        "check": None if plane.check is None else plane.check.to_dict(),
+    }
+
+
 # -- the study -----------------------------------------------------------------------------------
 def _starts(base: SteeringStudy) -> list[SpecialPoint]:
     """Engine points of the base branch to start curves from: every LP and steering HB."""
@@ -971,6 +1007,7 @@ def _plane(
     t0 = time.perf_counter()
     curves: list[PlaneCurve] = []
     counter = {"LP": 0, "HB": 0}
+    origin: dict[str, tuple[float, float, float]] = {}  # curve label -> its start (θ, p2, V)
 
     def add(sp: SpecialPoint, start_label: str) -> None:
         V = float(_speed(sp.x))
@@ -981,6 +1018,7 @@ def _plane(
                 return
         counter[sp.kind] += 1
         label = ("F" if sp.kind == "LP" else "H") + str(counter[sp.kind])
+        origin[label] = (th, val, V)
         res = _continue_from(prob, sp, j, bounds, theta_margin, settings)
         if isinstance(res, str):
             curves.append(_failed_curve(label, sp.kind, (start_label,), res))
@@ -1035,6 +1073,11 @@ def _plane(
         except (ValueError, TrimError, ArithmeticError) as exc:
             log.warning("%s section at %g failed: %s", parameter, v, exc)
     t_sections = time.perf_counter() - t3
+    merged = _dedupe(curves, origin)
+    if len(merged) != len(curves):
+        curves = merged
+        if atlas is not None:
+            check = compare_atlas(Plane(parameter, bounds, base_value, curves, (), atlas, None))
     points = _merge_points(curves, j, bounds[1] - bounds[0])
     return Plane(
         parameter=parameter,
@@ -1047,6 +1090,34 @@ def _plane(
         sections=tuple(secs),
         wall_time={"curves": t_curves, "atlas": t_atlas, "sections": t_sections},
     )
+
+
+def _dedupe(
+    curves: Sequence[PlaneCurve], origin: Mapping[str, tuple[float, float, float]]
+) -> list[PlaneCurve]:
+    """Merge curves of which one passes through the other's start: the same curve.
+
+    The check before continuing catches a start on an already computed curve; this catches the
+    other order (an earlier curve that stopped short, later covered by a longer one). The
+    longer curve is kept, with the starting labels of both.
+    """
+    out = list(curves)
+    changed = True
+    while changed:
+        changed = False
+        for a in out:
+            for b in out:
+                if a is b or a.kind != b.kind or len(a) == 0 or len(b) == 0:
+                    continue
+                if a.label in origin and _on_curve(b, *origin[a.label]):
+                    keep, drop = (b, a) if len(b) >= len(a) else (a, b)
+                    both = replace(keep, starts=tuple(dict.fromkeys(keep.starts + drop.starts)))
+                    out = [both if c is keep else c for c in out if c is not drop]
+                    changed = True
+                    break
+            if changed:
+                break
+    return out
 
 
 def _atlas_seed(params, parameter, value, V0, kind, theta, settings, V_floor):
@@ -1078,6 +1149,7 @@ def two_parameter_study(
     section_settings: Settings | None = None,
     seed_from_atlas: int = 4,
     V_floor: float = 0.5,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
     progress: ProgressFn | None = None,
 ) -> PlaneStudy:
     """Fold and Hopf curves in (θ_l, p2) for p2 in ``planes``, with CP/BT/GH and the atlas.
@@ -1108,6 +1180,9 @@ def two_parameter_study(
         the base branch passes through (folds or Hopf points born inside the plane).
     V_floor : float
         Speed floor of every branch [m/s].
+    bounds : mapping, optional
+        Narrower second-parameter intervals than :data:`PLANE_BOUNDS` (each must contain the
+        base value: the curves start there).
     progress : callable, optional
         ``progress(stage, done, total)``.
 
@@ -1131,6 +1206,13 @@ def two_parameter_study(
         raise ValueError(f"atlas_points must be an integer >= 2 or None, got {atlas_points!r}")
     if not (0.0 <= theta_margin <= _THETA_MAX):
         raise ValueError(f"theta_margin must be in [0, pi/2] rad, got {theta_margin!r}")
+    pb = dict(PLANE_BOUNDS)
+    for name, (lo, hi) in (bounds or {}).items():
+        if name not in PLANE_BOUNDS:
+            raise ValueError(f"bounds: unknown plane {name!r}; planes are {tuple(PLANE_BOUNDS)}")
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"bounds of {name!r} must be finite with lo < hi, got {(lo, hi)!r}")
+        pb[name] = (float(lo), float(hi))
     t0 = time.perf_counter()
     cs = dict(CURVE_SETTINGS)
     cs.update(curve_settings or {})
@@ -1151,7 +1233,11 @@ def two_parameter_study(
         notes.append("the base branch has no LP or steering HB: no curves")
     out = []
     for name in planes:
-        lo, hi = PLANE_BOUNDS[name]
+        lo, hi = pb[name]
+        j = FREE_PARAMETERS.index(name)
+        if not lo <= prob.p0[j] <= hi:
+            notes.append(f"{name}: base value {prob.p0[j]:g} outside [{lo:g}, {hi:g}]: skipped")
+            continue
         values = None if atlas_points is None else np.linspace(lo, hi, int(atlas_points))
         out.append(
             _plane(

@@ -236,3 +236,26 @@ def test_full_study_structure_matches_reference():
         seeded = {c.label for c in plane.curves if all("@" in s for s in c.starts)}
         assert {c[4] for c in check.curve_only} <= seeded, (name, check.curve_only)
         assert check.max_theta_error <= 2e-4 + 0.02 * 0.04  # rtol 2 % of θ ≲ 0.04 near folds
+
+
+def test_dedupe_merges_a_curve_covered_later():
+    # F1 stopped short (a piece of the parabola), F2 covers it and passes F1's start: one
+    # curve remains, the longer, with both starts. H1 (other kind) is never merged with them.
+    from validation.planes import _dedupe
+
+    t = np.linspace(-1.0, 1.0, 201)
+    mask = np.ones(t.size, bool)
+    nan = np.full(t.size, np.nan)
+    long = PlaneCurve("F2", "LP", ("LP2",), t, t**2, 10.0 + t, mask, nan, "ok", "")
+    k = slice(120, 160)
+    short = PlaneCurve("F1", "LP", ("LP1",), t[k], t[k] ** 2, 10.0 + t[k], mask[k], nan[k],
+                       "partial", "")  # fmt: skip
+    hopf = PlaneCurve("H1", "HB", ("HB1",), t, t**2, 10.0 + t, mask, nan, "ok", "")
+    s = 0.35
+    origin = {"F1": (s, s**2, 10.0 + s), "F2": (-0.8, 0.64, 9.2), "H1": (s, s**2, 10.0 + s)}
+    out = _dedupe([short, long, hopf], origin)
+    assert [c.label for c in out] == ["F2", "H1"]
+    assert out[0].starts == ("LP2", "LP1")
+    # a start off the curve (V differs) is not merged
+    origin["F1"] = (s, s**2, 50.0)
+    assert [c.label for c in _dedupe([short, long], origin)] == ["F1", "F2"]
