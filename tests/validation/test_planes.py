@@ -259,3 +259,66 @@ def test_dedupe_merges_a_curve_covered_later():
     # a start off the curve (V differs) is not merged
     origin["F1"] = (s, s**2, 50.0)
     assert [c.label for c in _dedupe([short, long], origin)] == ["F1", "F2"]
+
+
+# -- regenerating the reference (only for a deliberate model or engine change; say why) ---------
+def _write_reference(path: Path, date: str) -> None:  # pragma: no cover
+    def entry(v: float, tol: float, reason: str) -> dict:
+        return {"value": v, "tol": tol, "reason": reason, "date": date}
+
+    why_theta = (
+        "located by Newton on the engine's defining system (residual 1e-10); 1e-5 rad allows "
+        "engine changes of the secant start or of the curve discretisation"
+    )
+
+    def case(study, name: str, call: str) -> dict:
+        s = plane_structure(study.plane(name))
+        pts = [
+            {
+                "kind": p["kind"],
+                "curves": p["curves"],
+                "theta": entry(p["theta"], 1e-5, why_theta),
+                "value": entry(p["value"], 1e-4 * abs(p["value"]),
+                               "as theta; relative 1e-4 of the parameter value"),
+                "V": entry(p["V"], 1e-3 * p["V"], "speed at the point; relative 1e-3"),
+            }
+            for p in s["codim2"]
+        ]  # fmt: skip
+        bound = entry(2e-4, 0.0, "upper bound, not a value: linear interpolation of a curve "
+                      "crossing between curve points (ds_max 1) differs from the Newton-located "
+                      "branch point by less than this (measured 3.6e-5 on V0_55_80)")  # fmt: skip
+        return {"call": call, "curves": s["curves"], "codim2_counts": s["codim2_counts"],
+                "codim2": pts, "atlas_max_theta_error": bound}  # fmt: skip
+
+    ref = {
+        "_about": (
+            "Structure of the two-parameter planes of spec_parameters() (reduced_model/"
+            "spec_uav.toml, never calibrated), produced by validation.planes.plane_structure "
+            "(python tests/validation/test_planes.py --write-reference DATE); each number with "
+            "its tolerance, reason and date. Regenerate only for a deliberate model or engine "
+            "change, and say why."
+        ),
+        "parameter_set": "spec_parameters()",
+        "cases": {},
+    }
+    narrow = two_parameter_study(spec_parameters(), planes=("V0",), atlas_points=6, sections={},
+                                 bounds={"V0": (55.0, 80.0)})  # fmt: skip
+    ref["cases"]["V0_55_80"] = case(
+        narrow, "V0", "two_parameter_study(spec_parameters(), planes=('V0',), atlas_points=6, "
+        "sections={}, bounds={'V0': (55.0, 80.0)})",
+    )  # fmt: skip
+    full = two_parameter_study(spec_parameters(), atlas_points=40)
+    for name in ("V0", "rudder_area", "mu"):
+        ref["cases"][f"{name}_full"] = case(
+            full, name, "two_parameter_study(spec_parameters(), atlas_points=40)"
+        )
+    path.write_text(json.dumps(ref, indent=1) + "\n", "utf-8")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    if len(sys.argv) == 3 and sys.argv[1] == "--write-reference":
+        _write_reference(Path(__file__).parents[1] / "data" / "planes_reference.json", sys.argv[2])
+    else:
+        print("usage: python tests/validation/test_planes.py --write-reference YYYY-MM-DD")
