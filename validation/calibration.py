@@ -194,7 +194,8 @@ def structure_at(
         state), ``index`` (branch point before it), and for HB ``omega``
         [rad/s], ``l1``, ``mode``, ``share_uvr``), ``segments`` (``label``,
         ``theta`` and ``V`` at both ends, ``stability`` ``"stable"``/``"unstable"``/
-        ``"mixed"``, ``n_unstable`` = [min, max]) and ``order`` (e.g. ``"L1-LP1-L2"``).
+        ``"mixed"``, ``n_unstable`` = [min, max], ``theta_mid`` and ``x_mid``: a branch point
+        in its middle) and ``order`` (e.g. ``"L1-LP1-L2"``).
         Folds within 2e-3 rad of π/2 are flagged ``artefact`` (the ±90° slip reflection of
         model_spec §11) and take no part in segments, labels or order. ``curve`` holds the
         branch itself: ``theta``, ``V``, ``beta`` (sideslip atan2(v, u) [rad]) and
@@ -297,9 +298,11 @@ def structure_at(
             nu = [int(n_unst[lo:hi].min()), int(n_unst[lo:hi].max())]
             th_a, th_b = float(theta[lo]), float(theta[hi - 1])
             v_a, v_b = float(V[lo]), float(V[hi - 1])
+        mid = min((lo + hi) // 2, len(br) - 1)
         segs.append(
             {"label": f"L{k + 1}", "theta": [th_a, th_b], "V": [v_a, v_b], "stability": stab,
-             "n_unstable": nu}
+             "n_unstable": nu, "theta_mid": float(theta[mid]),
+             "x_mid": [float(v) for v in br.x[mid]]}
         )  # fmt: skip
     order: list[str] = []
     for k, s in enumerate(segs):

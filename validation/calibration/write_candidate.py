@@ -42,7 +42,7 @@ REASONS: dict[str, tuple[str, str]] = {
     ),
     "k_r": (
         "fin effectiveness (larger fin lift slope / tail dynamic pressure / arm): moves "
-        "LP1 right and LP4 left, the paper's rudder-area trend",
+        "LP1 right and LP4 left, the paper's rudder-area trend; at the top of its range",
         "1-2.5",
     ),
     "mass": ("lighter UAV (spec 12, I1); inertias scaled with it", "5000-9000 kg"),
@@ -51,9 +51,8 @@ REASONS: dict[str, tuple[str, str]] = {
     "Iz": ("scaled with the mass (8000 -> 6500 kg)", "scaled with mass"),
     "C_m0": (
         "nose-up pitching moment (elevator held up) unloads the nose with speed: moves "
-        "LP1 right and sets the top of the V0 window; 0.06 instead of Z3's 0.12 keeps the "
-        "Fig. 4 structure up to V0 = 82 and the nose loaded to 110 m/s (1.0 kN; the nose "
-        "lifts off before 125 m/s)",
+        "LP1 right; the LP1/LP4 merger (top of the V0 window) falls as it rises, 0.06 keeps "
+        "the Fig. 4 structure up to V0 = 82 (Z3's 0.12 only to 79)",
         "0-0.15",
     ),
     "C_nb": ("wing-body yaw moment due to sideslip (spec 13, Z3)", "-0.1 to +0.02 1/rad"),
@@ -64,7 +63,7 @@ REASONS: dict[str, tuple[str, str]] = {
     ),
     "C_D0": (
         "gear-down drag: sets the trim thrust, which shifts the V0 window of the Fig. 4 "
-        "structure (higher drag -> lower V0)",
+        "structure (higher drag -> lower V0); places it at 73-82 m/s",
         "0.03-0.08",
     ),
 }
@@ -79,7 +78,10 @@ def write(name: str, path: Path) -> Path:
     k = next(i for i, line in enumerate(lines) if "original header" in line)
     body = "\n".join(lines[k + 1 :]) + "\n"
     chg = {}
+    spec = candidate_params({})
     for key, value in changes.items():
+        if float(value) == getattr(spec, key):
+            continue  # a value restored to the spec's is not a change
         reason, rng = REASONS[key]
         chg[key] = Change(float(value), reason, rng)
     header = (
