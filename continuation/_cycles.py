@@ -740,6 +740,13 @@ def continue_cycles(
             if verdict is not None:
                 status, message = Status.PERIOD_BOUND, verdict.format(name=prob.names[lam_index])
                 break
+        verdict = _back_at_equilibrium(points)
+        if verdict is not None:
+            # the last orbit is the first of the same family again (half a period out of
+            # phase), past the Hopf point where the family ends: drop it
+            points.pop()
+            status, message = Status.CONVERGED, verdict.format(name=prob.names[lam_index])
+            break
 
         # -- step size
         if iters <= _FAST_NEWTON:
@@ -783,6 +790,34 @@ def _unbounded_period(points: list[_Point]) -> str | None:
         f"the period grows without bound (it doubled from {T[j]:.6g} to {T[-1]:.6g} while "
         f"{{name}} moved by only {change:.2e}, to {lam[-1]:.12g}): approach to a homoclinic "
         "orbit"
+    )
+
+
+def _l2_amplitude(pt: _Point) -> float:
+    X, _, _ = pt.col.split(pt.u)
+    w = pt.col.node_weights
+    return math.sqrt(float(w @ np.sum((X - w @ X) ** 2, axis=1)))
+
+
+def _back_at_equilibrium(points: list[_Point]) -> str | None:
+    """A message when the family has shrunk back to an equilibrium (it ends at a Hopf point).
+
+    Passing through zero amplitude the continuation would carry on into the same family with
+    the phase shifted by half a period (and loop between the two Hopf points for ever). The
+    signature: a local minimum of the L2 amplitude, within a step length of zero and small
+    compared with the largest amplitude on the branch.
+    """
+    if len(points) < 4:
+        return None
+    a0, a1, a2 = (_l2_amplitude(pt) for pt in points[-3:])
+    step = max(points[-1].s - points[-2].s, points[-2].s - points[-3].s)
+    big = max(_l2_amplitude(pt) for pt in points[:: max(1, len(points) // 50)])
+    if not (a0 > a1 < a2 and a1 <= 1.5 * step and a1 <= 0.25 * big):
+        return None
+    lam = points[-2].u[-1]
+    return (
+        f"the family shrinks back to an equilibrium (L2 amplitude {a1:.2e} at {{name}}="
+        f"{lam:.12g}): it ends at a Hopf point near there"
     )
 
 

@@ -784,3 +784,30 @@ def test_bt_homoclinic_deviation_shrinks_like_beta2() -> None:
     devs = {b2: bt_homoclinic_deviation(bt_cycles(b2)[1], b2) for b2 in (-0.1, -0.02)}
     # measured -1.19e-2 and -2.40e-3: ratio 4.96 for a 5x smaller beta2
     assert 4.0 < devs[-0.1] / devs[-0.02] < 6.0
+
+
+def test_family_between_two_hopf_points_stops_at_the_second() -> None:
+    """r' = r (mu (1 - mu) - r^2), theta' = 1: cycles r^2 = mu (1 - mu) for 0 < mu < 1.
+
+    The family born at the Hopf point mu = 0 dies at the Hopf point mu = 1; continuing
+    through zero amplitude would re-enter it half a period out of phase and loop for ever.
+    Nontrivial multiplier exp(-4π mu (1 - mu)).
+    """
+
+    def f(x, p):
+        a = p[0] * (1.0 - p[0])
+        r2 = x[0] ** 2 + x[1] ** 2
+        return np.array([a * x[0] - x[1] - x[0] * r2, x[0] + a * x[1] - x[1] * r2])
+
+    prob = Problem(f, [0.0, 0.0], [0.0], names=("mu",))
+    hb = hopf_point(prob, [0.0, 0.0], [0.0])
+    br = continue_cycles(prob, hb, 0, (-1.0, 2.0), settings=Settings(ds=0.01, ds_max=0.1))
+    assert br.status is Status.CONVERGED and "Hopf point" in br.message, br.message
+    mu = br.p[:, 0]
+    assert np.all((mu > 0) & (mu < 1)) and abs(mu[-1] - 1.0) < 1e-3  # measured 5e-7
+    for i in range(len(br)):
+        a = mu[i] * (1 - mu[i])
+        assert abs(br.min_max(i)[1][0] - math.sqrt(a)) < 1e-6
+        assert abs(np.min(np.abs(br.multipliers[i] - math.exp(-4 * math.pi * a)))) < 1e-6
+    assert np.allclose(br.period, 2 * math.pi, atol=1e-8)
+    assert_cycle_branch_consistent(br, prob)
