@@ -17,6 +17,17 @@ of coexisting stable turns needs the whole branch, which the curves do not give,
 makes the comparison with the two-parameter curves (:func:`compare_atlas`) an independent
 check: two different computations must put the folds and Hopf points at the same θ_l.
 
+Folds and Hopf points that are not on the curves from the base branch (born inside the plane,
+e.g. the LP3/LP4 pair at V0 > 119 m/s of the spec set) show up as atlas points that no curve
+passes through; up to ``seed_from_atlas`` further curves are started from them (their starting
+label is ``"LP3@122.308"``: point and value).
+
+Limit cycles in the atlas come from the sign of the first Lyapunov coefficient: an interval
+with no stable steady turn next to a supercritical steering Hopf point, on its unstable side,
+is marked "cycle" (the stable cycle born there). Its extent in θ_l is *not* computed: one
+family costs ~20 s (the canard-like family of the spec set at 77 m/s, 75 orbits), so a family
+per atlas value would exceed the 5-minute budget; the one-parameter study computes it at V0.
+
 Conventions: θ_l (``steer_angle``) in rad, V0 and V in m/s, S_r (``rudder_area``) in m², μ
 dimensionless. The branch is followed through θ_l < 0 when it turns back there (asymmetric
 "spin" solutions, spec §5.4); by the mirror symmetry θ_l → -θ_l a steady turn at -θ_l is one at
