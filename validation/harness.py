@@ -1696,64 +1696,73 @@ def with_predictions(study: Any, points: Sequence[ValidationPoint]) -> tuple[Val
 def hopf_sign_check(study: Any, results: Sequence[PointResult]) -> Check | None:
     """Near a steering Hopf point, the fitted growth rate changes sign where continuation says.
 
-    Uses the steady points on the stable segment next to a Hopf point (their multibody
-    dominant-mode fits) and the periodic points of its cycle family: every fitted growth rate
-    on the stable side must be negative, and the zero of the straight line through the two
-    fitted rates nearest the Hopf point must lie on the predicted side of the periodic points,
-    within 5 % of its distance from the nearest steady point of the Hopf value θ_HB (compared
-    with the same line through the Jacobian's rates, so that only the fit is tested).
+    Uses the steady points on the stable segment next to the Hopf point (the real part of
+    their fitted dominant mode, one line per witness through the two points nearest the Hopf
+    point) and the periodic points of its cycle family. Passed when every fitted rate on the
+    stable side is negative, every periodic point's runs end periodic (the rate is positive
+    there), and the zero of each line lies within 5 % of the Hopf angle θ_HB.
     """
+    rtol = TOLERANCES["mode"][0]
     for hb in [sp for sp in study.special_points if sp.kind == "HB"]:
         segs = _hopf_segments(study, hb.label)
-        side = []
+        side: dict[str, list[tuple[float, float, float]]] = {"reduced": [], "multibody": []}
         for r in results:
             p = r.point.prediction
             if p is None or p.kind != "steady" or p.region not in segs:
                 continue
-            fit = next((f for f in r.mode_fits if f.source == "multibody" and f.ok), None)
-            if fit is None or not fit.eigenvalues.size:
-                continue
             lam_J = slow_mode(p.eigenvalues)
             if lam_J is None:
                 continue
-            lam_f = complex(fit.eigenvalues[int(np.argmin(np.abs(fit.eigenvalues - lam_J)))])
-            side.append(
-                (abs(r.point.steer_angle - hb.theta), r.point.steer_angle, lam_f.real, lam_J.real)
-            )
+            for f in r.mode_fits:
+                if f.ok and f.eigenvalues.size:
+                    lam = complex(f.eigenvalues[int(np.argmin(np.abs(f.eigenvalues - lam_J)))])
+                    th = r.point.steer_angle
+                    side[f.source].append((abs(th - hb.theta), th, lam.real))
         periodic = [
             r
             for r in results
             if r.point.prediction is not None and r.point.prediction.region == f"C({hb.label})"
         ]
-        if len(side) < 2:
+        if len(side["multibody"]) < 2:
             continue
-        side.sort()
-        (_, th1, sf1, sj1), (_, th2, sf2, sj2) = side[0], side[1]
-        if th1 == th2:
-            continue
-        zf = th1 - sf1 * (th2 - th1) / (sf2 - sf1) if sf2 != sf1 else math.nan
-        zj = th1 - sj1 * (th2 - th1) / (sj2 - sj1) if sj2 != sj1 else math.nan
-        all_neg = all(s[2] < 0 for s in side)
-        per_ok = all(
-            r.multibody is not None and str(r.multibody.kind) == "periodic" for r in periodic
+        zeros: dict[str, float] = {}
+        for src, pts in side.items():
+            pts.sort()
+            if len(pts) < 2 or pts[0][1] == pts[1][1] or pts[0][2] == pts[1][2]:
+                zeros[src] = math.nan
+                continue
+            (_, t1, s1), (_, t2, s2) = pts[0], pts[1]
+            zeros[src] = t1 - s1 * (t2 - t1) / (s2 - s1)
+        negative = all(x[2] < 0 for pts in side.values() for x in pts)
+        cyc_ok = all(
+            o is not None and str(o.kind) == "periodic"
+            for r in periodic
+            for o in (r.reduced, r.multibody)
         )
-        tol = TOLERANCES["mode"][0] * abs(th1 - hb.theta)
-        err = abs(zf - zj) / tol if math.isfinite(zf) and tol > 0 else math.nan
-        ok = all_neg and per_ok and math.isfinite(err) and err <= 1.0
+        tol = rtol * abs(hb.theta)
+        er = abs(zeros["reduced"] - hb.theta) / tol
+        em = abs(zeros["multibody"] - hb.theta) / tol
+        ok = negative and cyc_ok and er <= 1.0 and em <= 1.0
+        rates = "; ".join(
+            f"{src}: "
+            + ", ".join(f"{x[2]:.4g} at {x[1]:.4g}" for x in sorted(pts, key=lambda y: y[1]))
+            for src, pts in side.items()
+        )
         return Check(
             f"hopf_sign({hb.label})",
-            f"theta_HB = {hb.theta:.5g} (linear from Jacobian rates: {zj:.5g})",
-            "",
-            f"zero of fitted rates at {zf:.5g} rad; rates "
-            f"{', '.join(f'{s[2]:.4g}' for s in side)} 1/s; periodic beyond: {per_ok}",
+            float(hb.theta),
+            zeros["reduced"],
+            zeros["multibody"],
             tol,
-            TOLERANCES["mode"][0],
+            rtol,
             0.0,
-            "rad",
-            0.0,
-            err,
+            "rad (theta_l)",
+            er,
+            em,
             ok,
-            "growth rate of the steering mode changes sign at the Hopf point",
+            f"theta_l where the line through the fitted growth rates of the two steady points "
+            f"nearest {hb.label} crosses 0, against theta_HB; rates [1/s]: {rates}; "
+            f"{len(periodic)} point(s) on the cycle side end periodic: {cyc_ok}",
         )
     return None
 

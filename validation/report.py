@@ -154,9 +154,8 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
         else:
             ax.set_xlim(0.0, th.max() if th.size else 1.6)
             ax.set_title(
-                f"Steady turns at V0 = {study.V0:g} m/s and the test points "
-                "(● start at V_init, ★ multibody end: green agrees, red does not; "
-                "blue bar: reduced end)",
+                f"Steady turns at V0 = {study.V0:g} m/s with the test points: ● start "
+                "(θ_l, V_init), ★ multibody end (green agrees, red not), bar: reduced end",
                 fontsize=9,
             )
         ax.set_ylim(0.0, 1.08 * max(float(study.V0), float(V.max()) if V.size else 1.0))

@@ -1,0 +1,91 @@
+"""The A–H suite (issue 6): every chosen point's three witnesses agree on the default set.
+
+The steering study and the eight points are computed once per session (continuation, reduced
+check runs, multibody runs in two worker processes, ~2–3 minutes); each point is then a test
+with the tolerances of ``validation.harness.TOLERANCES`` (steady speed 0.5 %, yaw rate 1 %,
+sideslip 0.2°; cycle extremes 3 %, period 2 %; the attractor's kind and branch; dominant mode
+5 %). The negative test breaks the multibody witness on purpose (lateral tyre curves scaled by
+0.5 through ``tyre_n_kf``/``tyre_m_kf``) and asserts that the agreement checks then fail.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from reduced_model import default_parameters
+from validation import harness as H
+
+NAMES = tuple("ABCDEFGH")
+
+
+@pytest.fixture(scope="session")
+def validation_result() -> H.ValidationResult:
+    return H.validate(default_parameters(), workers=2)
+
+
+def _result(vr: H.ValidationResult, name: str) -> H.PointResult:
+    for r in vr.results:
+        if r.point.name == name:
+            return r
+    pytest.fail(f"point {name} was not chosen: {list(vr.notes)}")
+
+
+def test_eight_points_cover_every_region(validation_result) -> None:
+    vr = validation_result
+    assert [p.name for p in vr.points] == list(NAMES), vr.notes
+    regions = {r.label for r in H._regions(vr.study)}
+    covered = {p.prediction.region for p in vr.points if p.prediction is not None}
+    assert regions <= covered, f"regions without a point: {sorted(regions - covered)}"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_point_agrees(validation_result, name: str) -> None:
+    r = _result(validation_result, name)
+    assert r.status == "ok", r.reason
+    failed = [
+        f"{c.name}: predicted {c.predicted}, reduced {c.reduced}, multibody {c.multibody}, "
+        f"tolerance {c.tolerance:.3g} {c.unit}, scaled error {c.scaled_error:.3g}"
+        for c in r.checks
+        if not c.passed
+    ]
+    assert not failed, "; ".join(failed)
+    names = {c.name for c in r.checks}
+    pred = r.point.prediction
+    if pred.kind == "steady":
+        assert {"attractor", "V", "r", "beta", "dominant_mode"} <= names
+    else:
+        assert {"attractor", "V_min", "V_max", "beta_min", "beta_max", "period"} <= names
+    for c in r.checks:
+        if c.name != "attractor":
+            assert math.isfinite(c.scaled_error) and c.scaled_error <= 1.0
+
+
+def test_dominant_mode_at_three_steady_turns(validation_result) -> None:
+    mode = [c for r in validation_result.results for c in r.checks if c.name == "dominant_mode"]
+    assert len(mode) >= 3
+    assert all(c.passed for c in mode), [(c.predicted, c.multibody) for c in mode]
+
+
+def test_broken_multibody_witness_fails(validation_result) -> None:
+    """Lateral tyre curves halved in the multibody model only: the checks must fail."""
+    vr = validation_result
+    steady = [r for r in vr.results if r.point.prediction.kind == "steady" and r.passed]
+    # the cheapest steady points (shortest reduced runs)
+    steady.sort(key=lambda r: r.reduced_run.t[-1])
+    for r in steady[:2]:
+        broken = H.run_point(
+            vr.study.params,
+            r.point,
+            reduced_run=r.reduced_run,
+            break_tyres=0.5,
+            study=vr.study,
+        )
+        failed = [c.name for c in broken.checks if not c.passed]
+        assert broken.status != "ok" or failed, f"point {r.point.name} still agrees"
+        if broken.status == "ok":
+            # the reduced witness is untouched: its own scaled errors stay within tolerance
+            for c in broken.checks:
+                if c.name in ("V", "r", "beta"):
+                    assert c.scaled_error_reduced <= 1.0
