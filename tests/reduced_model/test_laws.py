@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from reduced_model import default_parameters, laws
+from reduced_model import laws, spec_parameters
 
-PARAMS = default_parameters()
+PARAMS = spec_parameters()
 GN = laws.gear_constants(PARAMS, "n")
 GM = laws.gear_constants(PARAMS, "m")
 DEG = math.pi / 180.0

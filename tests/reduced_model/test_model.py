@@ -14,13 +14,13 @@ from reduced_model import (
     FULL_STATES,
     REDUCED_STATES,
     GroundModel,
-    default_parameters,
     laws,
     mirror_state,
+    spec_parameters,
     state_index,
 )
 
-PARAMS = default_parameters()
+PARAMS = spec_parameters()
 MODEL = GroundModel(PARAMS)
 TRIM = MODEL.trim_straight(77.0)
 

@@ -18,7 +18,7 @@ from reduced_model import (
     RunStatus,
     TestPoint,
     classify,
-    default_parameters,
+    spec_parameters,
 )
 from reduced_model.simulate import (
     SimulationLimits,
@@ -34,7 +34,7 @@ STATE_CHANNEL = {s: ("Z" if s == "Z_g" else s) for s in REDUCED_STATES}
 
 @pytest.fixture(scope="module")
 def model60() -> GroundModel:
-    return GroundModel(default_parameters().replace(V0=60.0))
+    return GroundModel(spec_parameters().replace(V0=60.0))
 
 
 def end_state(ts) -> np.ndarray:
@@ -42,7 +42,7 @@ def end_state(ts) -> np.ndarray:
 
 
 def test_straight_run_stays_straight():
-    model = GroundModel(default_parameters())  # V0 = 77 m/s
+    model = GroundModel(spec_parameters())  # V0 = 77 m/s
     V0 = model.params.V0
     x0 = straight_run_initial_state(model, V0)
     calls = []
@@ -168,7 +168,7 @@ def test_large_steering_step_lifts_the_inner_wheel(model60):
 
 
 def test_rollover_status():
-    model = GroundModel(default_parameters().replace(V0=45.0))
+    model = GroundModel(spec_parameters().replace(V0=45.0))
     ts = simulate_test_point(
         model, TestPoint(45.0, 45.0, 0.3, 2.0), t_end=60.0,
         limits=SimulationLimits(liftoff_time=1e3, roll_limit=0.3),
@@ -179,7 +179,7 @@ def test_rollover_status():
 
 def test_stopped_status():
     # No thrust from 5 m/s: rolling friction μ g ≈ 0.2 m/s² stops the aircraft in ≈ 25 s.
-    p = default_parameters()
+    p = spec_parameters()
     model = GroundModel(p, thrust=0.0)
     ts = simulate(model, straight_run_initial_state(model, 5.0), 100.0, 0.0)
     assert ts.status is RunStatus.STOPPED
@@ -189,7 +189,7 @@ def test_stopped_status():
 
 
 def test_speed_limit_diverged():
-    model = GroundModel(default_parameters(), thrust=1e5)  # 1.3 g of thrust
+    model = GroundModel(spec_parameters(), thrust=1e5)  # 1.3 g of thrust
     ts = simulate(
         model,
         straight_run_initial_state(model, 77.0),
@@ -218,7 +218,7 @@ class RaisingModel(GroundModel):
 
 @pytest.mark.parametrize("cls", [NaNModel, RaisingModel])
 def test_model_failure_returns_partial_data(cls):
-    model = cls(default_parameters())
+    model = cls(spec_parameters())
     ts = simulate(model, straight_run_initial_state(model, 77.0), 50.0, 0.0)
     assert ts.status in (RunStatus.SOLVER_FAILED, RunStatus.DIVERGED)
     assert ts.status is RunStatus.SOLVER_FAILED or "non-finite" in ts.message
@@ -230,7 +230,7 @@ def test_model_failure_returns_partial_data(cls):
 
 
 def test_steering_specs_and_bad_input():
-    model = GroundModel(default_parameters())
+    model = GroundModel(spec_parameters())
     x0 = straight_run_initial_state(model, 77.0)
     step = simulate(model, x0, 4.0, SteerStep(0.002, 1.0))
     fun = simulate(model, x0, 4.0, lambda t: 0.002 if t >= 1.0 else 0.0, sample_period=0.05)
@@ -254,7 +254,7 @@ def test_steering_specs_and_bad_input():
 
 
 def test_wall_time_of_a_400_s_run():
-    model = GroundModel(default_parameters())
+    model = GroundModel(spec_parameters())
     tp = TestPoint(77.0, 75.0, 0.005, 2.0)
     t0 = time.perf_counter()
     ts = simulate_test_point(model, tp, t_end=400.0)

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from reduced_model import GroundModel, TrimError, default_parameters, laws
+from reduced_model import GroundModel, TrimError, laws, spec_parameters
 
-PARAMS = default_parameters()
+PARAMS = spec_parameters()
 MODEL = GroundModel(PARAMS)
 
 
