@@ -461,9 +461,10 @@ def _factorize(M: sp.csc_matrix) -> Any:
     """SuperLU of the bordered collocation matrix.
 
     The minimum-degree ordering on the structure of ``M^T + M`` suits the block-banded
-    collocation matrix with its dense border rows and columns: on a 12-state system with 40 x 4
-    points (1934 unknowns) it gives 8x less fill and a 3x faster factorisation than the
-    default COLAMD. Partial pivoting is kept (``diag_pivot_thresh`` left at its default).
+    collocation matrix with its dense border rows and columns: on a synthetic stiff 12-state
+    system with 40 x 4 points (1934 unknowns) it gave 8x less fill and a 3x faster
+    factorisation than the default COLAMD (16 vs 54 ms); on the UAV's 12-state model both take
+    about 7 ms. Partial pivoting is kept (``diag_pivot_thresh`` left at its default).
     """
     return spla.splu(M, permc_spec="MMD_AT_PLUS_A")
 
