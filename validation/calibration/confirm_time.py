@@ -3,9 +3,10 @@
 * Each stable segment: start at its middle equilibrium with a kick (v + 0.3 m/s, r + 0.005
   rad/s), run 120 s at the same steering angle, and check the run returns to the equilibrium
   speed (|ΔV| < 2 % + 0.1 m/s over the last 10 s).
-* The Hopf point: start on the unstable side (θ_l = θ_HB − 0.01 rad, where l1 < 0 puts the
-  stable cycle) from the located Hopf state, run 400 s, and report the speed and sideslip
-  range over the last 100 s against [Y21] Fig. 6 (4.52–6.56 m/s, −22.37° … +4.53°).
+* The Hopf point: start on the unstable side (θ_l = θ_HB − 0.002 and − 0.01 rad, where l1 < 0
+  puts the stable cycle) from the located Hopf state with v + 0.02 m/s, run 400 s, and
+  report the speed and sideslip range over the last 100 s against [Y21] Fig. 6
+  (4.52–6.56 m/s, −22.37° … +4.53°).
 
 Usage::
 
@@ -57,21 +58,22 @@ def main(argv: list[str] | None = None) -> int:
     for d in st["points"]:
         if d["kind"] != "HB" or d["artefact"]:
             continue
-        th = d["theta"] - 0.01
-        x0 = np.array(d["x"])
-        x0[1] += 0.2
-        t0 = time.perf_counter()
-        ts = simulate(model, x0, 400.0, th)
-        t = np.asarray(ts.t)
-        sel = t >= t[-1] - 100.0
-        Vt = np.asarray(ts.channels["V"])[sel]
-        bt = np.degrees(np.asarray(ts.channels["beta"])[sel])
-        row = {"label": d["label"], "theta": th, "status": ts.status.label,
-               "V_range": [float(Vt.min()), float(Vt.max())],
-               "beta_deg_range": [float(bt.min()), float(bt.max())],
-               "t_end": float(t[-1]), "wall_time": time.perf_counter() - t0}  # fmt: skip
-        report["hopf"].append(row)
-        print(row)
+        for dth in (0.002, 0.01):
+            th = d["theta"] - dth
+            x0 = np.array(d["x"])
+            x0[1] += 0.02
+            t0 = time.perf_counter()
+            ts = simulate(model, x0, 400.0, th)
+            t = np.asarray(ts.t)
+            sel = t >= t[-1] - 100.0
+            Vt = np.asarray(ts.channels["V"])[sel]
+            bt = np.degrees(np.asarray(ts.channels["beta"])[sel])
+            row = {"label": d["label"], "theta": th, "dtheta": dth, "status": ts.status.label,
+                   "V_range": [float(Vt.min()), float(Vt.max())],
+                   "beta_deg_range": [float(bt.min()), float(bt.max())],
+                   "t_end": float(t[-1]), "wall_time": time.perf_counter() - t0}  # fmt: skip
+            report["hopf"].append(row)
+            print(row)
     out = Path(__file__).resolve().parent / "results" / f"confirm_{path.stem}.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(report, indent=1), encoding="utf-8")

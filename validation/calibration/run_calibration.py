@@ -75,13 +75,15 @@ D0 = {**C1, "mass": 8000.0, "Ix": _SPEC.Ix, "Iy": _SPEC.Iy, "Iz": _SPEC.Iz}
 # E1: D0 with more drag (window back to 72-82), the largest plausible fin factor and a nose
 # floor that puts LP4 into 0.55-0.6 (nose loaded to 125 m/s, spec mass kept)
 E1 = {**D0, "C_D0": 0.068, "k_r": 2.5, "tyre_n_floor": 0.52}
+# E2: E1 with a firmer nose pre-charge (static nose stroke 0.17 of 0.20 m instead of 0.19)
+E2 = {**E1, "P0_n": 0.8e6}
 C2a = {**C1, "C_m0": 0.045, "k_r": 2.0, "C_nb": -0.1}
 C2b = {**C2a, "C_D0": 0.055}
 C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
 
 CANDIDATES: dict[str, dict[str, float]] = {
     "spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2, "B1": B1, "B2": B2, "B3": B3, "C1": C1,
-    "D0": D0, "E1": E1, "C2a": C2a, "C2b": C2b, "C2c": C2c,
+    "D0": D0, "E1": E1, "E2": E2, "C2a": C2a, "C2b": C2b, "C2c": C2c,
 }  # fmt: skip
 
 

@@ -57,8 +57,8 @@ REASONS: dict[str, tuple[str, str]] = {
     ),
     "C_nb": ("wing-body yaw moment due to sideslip (spec 13, Z3)", "-0.1 to +0.02 1/rad"),
     "P0_n": (
-        "lower nose pre-charge keeps the nose strut off its extension stop with the "
-        "nose-up C_m0 (spec 13, Z3)",
+        "lower nose pre-charge keeps the nose strut off its extension stop at speed with the "
+        "nose-up C_m0 (spec 13: Z3 0.6 MPa); 0.8 MPa leaves a static stroke of 0.17 of 0.20 m",
         "0.5-1.5 MPa abs",
     ),
     "C_D0": (
