@@ -93,6 +93,14 @@ def test_special_points_independently(calibrated_77: dict) -> None:
             assert ev[k].imag == pytest.approx(d["omega"], rel=1e-6), d["label"]
 
 
+@pytest.mark.slow
+def test_trend_classes() -> None:
+    """The structure class at each trend speed of model_spec §7.3 (six branches, ~30 s)."""
+    params = load_parameters(CALIBRATED)
+    for V0, cls in REF["trend"]["value"].items():
+        assert classify_structure(structure_at(params, float(V0))) == cls, (V0, REF["trend"])
+
+
 # -- the tools ---------------------------------------------------------------------------------
 def test_classify_hopf_share() -> None:
     q = np.zeros(12, complex)

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from reduced_model import load_parameters
-from validation.calibration import classify_structure, structure_at
+from validation.calibration import TREND_TARGETS, classify_structure, structure_at
 
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "tests" / "data" / "calibration_reference.json"
@@ -59,6 +59,14 @@ def main(argv: list[str] | None = None) -> int:
             "n_unstable = [min, max] count of eigenvalues with Re > 1e-9 1/s on the segment",
         },
         "points": pts,
+        "trend": {
+            "value": {
+                f"{V0:g}": classify_structure(structure_at(load_parameters(path), V0))
+                for V0 in TREND_TARGETS
+            },
+            "reason": f"{day}: classes of our run at the trend speeds of model_spec §7.3 "
+            "(45 stable, 72-81 Fig. 4, 82 and 90 stable for the calibrated set)",
+        },
         "timing_s": st["wall_time"],
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
