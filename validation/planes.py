@@ -107,13 +107,18 @@ SECTION_VALUES: Mapping[str, tuple[float, ...]] = {
 [60, 82], > 82 m/s; μ < 0.008 and > 0.055)."""
 
 CURVE_SETTINGS: Mapping[str, Settings] = {
-    "V0": Settings(ds=1e-2, ds_max=1.0, max_steps=1500),
-    "rudder_area": Settings(ds=1e-2, ds_max=0.3, max_steps=1500),
-    "mu": Settings(ds=1e-3, ds_max=0.3, max_steps=1500),
+    "V0": Settings(ds=1e-2, ds_max=1.0, max_steps=1500, locate_max_iter=12),
+    "rudder_area": Settings(ds=1e-2, ds_max=0.3, max_steps=1500, locate_max_iter=12),
+    "mu": Settings(ds=1e-3, ds_max=0.3, max_steps=1500, locate_max_iter=12),
 }
 """Step control of the fold/Hopf curves per plane. Arclength is Euclidean in SI units of
 (x, θ_l, p2), dominated by the speed states: ds_max = 1 allows ~1 m/s of speed change per step
-in the V0 plane; the narrower S_r and μ ranges get 0.3 so that the curves keep 30–50 points."""
+in the V0 plane; the narrower S_r and μ ranges get 0.3 so that the curves keep 30–50 points.
+``locate_max_iter = 12`` (engine default 30): Newton on a defining system converges in fewer
+than 8 iterations when it converges at all; on the calibrated set's low-speed Hopf curve a
+dozen GH/HH candidates that never converge (l1 flat near zero) cost 30 iterations of a
+finite-difference gradient of l1 each (the V0 plane took 229 s, 82 s with the cap). Points that
+hit the cap are kept and marked unconverged."""
 
 ATLAS_BRANCH_SETTINGS = Settings(ds=1e-3, ds_max=0.3, max_steps=1500)
 """Step control of the atlas branches and sections: coarse steps (~0.3–1 s per branch; a
