@@ -314,6 +314,23 @@ def match(ours: list[Point], theirs: list[Point]):
     return pairs, only_ours, left
 
 
+def cusp_residuals(case: Case, P: Point) -> tuple[float, float, float]:
+    """How well a reported cusp satisfies the cusp's defining system, computed independently of
+    both codes: ``|f|``, the smallest singular value of ``f_x`` (0 on the fold) and
+    ``|w^T B(v, v)|`` (0 at the cusp), with ``v``, ``w`` the right and left singular vectors of
+    ``f_x`` for that value (unit length) and ``B(v, v)`` by a central difference of ``f_x``
+    along ``v`` (step 1e-5 times the state scale)."""
+    p = np.array(case.p0, dtype=float)
+    p[list(case.free)] = P.params
+    x = P.x
+    A = np.asarray(case.jac(x, p))
+    U, S, Vt = np.linalg.svd(A)
+    v, w = Vt[-1], U[:, -1]
+    h = 1e-5 * max(1.0, float(np.max(np.abs(x))))
+    Bvv = (np.asarray(case.jac(x + h * v, p)) - np.asarray(case.jac(x - h * v, p))) @ v / (2 * h)
+    return float(np.linalg.norm(case.f(x, p))), float(S[-1]), float(abs(w @ Bvv))
+
+
 def _fmt(P: Point) -> str:
     return f"{P.kind}@(" + ", ".join(f"{v:.10g}" for v in P.params) + ")"
 
@@ -456,7 +473,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows, details = [], []
     tot = {"ours": 0.0, "auto": 0.0, "n_ours": 0, "n_auto": 0, "d": 0.0}
     for case in cases:
-        case.f(case.x0, case.p0)  # warm compiled kernels outside the timings
+        # warm the compiled kernels (f, f_x, f_p) outside the timings
+        case.f(case.x0, case.p0), case.jac(case.x0, case.p0), case.dfdp(case.x0, case.p0)
         ours, sps = run_ours(case)
         cb = run_auto(case, sps, transpile=False)
         tr = Side(note="not run", failed=True)
@@ -475,7 +493,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if tr.failed and tr.note != "not run":
             details.append(f"  AUTO transpile=True: {tr.note}")
         for P, Q, d in pairs:
-            details.append(f"  {_fmt(P)}  AUTO {_fmt(Q)}  diff {d:.2g}")
+            dp = float(np.max(np.abs(Q.params - P.params)))
+            details.append(f"  {_fmt(P)}  AUTO {_fmt(Q)}  diff {d:.2g} (parameters {dp:.2g}, "
+                           f"state {float(np.max(np.abs(Q.x - P.x))):.2g})")  # fmt: skip
+            if P.kind == "CP":
+                for who, R in (("ours", P), ("AUTO", Q)):
+                    r = cusp_residuals(case, R)
+                    details.append(f"    cusp defining system at {who}: |f| {r[0]:.2g}, "
+                                   f"sigma_min(f_x) {r[1]:.2g}, |w.B(v,v)| {r[2]:.2g}")  # fmt: skip
+            if case.uav:
+                tot["dp"] = max(tot.get("dp", 0.0), dp)
         for P in only_o:
             details.append(f"  only ours: {_fmt(P)} ({P.where})")
         for Q in only_a:
@@ -495,6 +522,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\nspecial points (free parameters; ours then AUTO's nearest of the same kind):")
     print("\n".join(details))
     ratio = tot["ours"] / tot["auto"] if tot["auto"] > 0 else math.nan
+    print(f"UAV: largest difference in the free parameters alone {tot.get('dp', math.nan):.2g}")
     print(f"time ratio ours/AUTO: {ratio:.2f}, special points: {tot['n_ours']} ours / "
           f"{tot['n_auto']} AUTO, max location difference: {tot['d']:.2g}")  # fmt: skip
     return 0
