@@ -473,10 +473,10 @@ class GroundModel:
             self._trim_cache.popitem(last=False)
         return res
 
-    def _solve_trim(self, p: AircraftParameters, V: float) -> TrimResult:
-        pv = _k.pack(p, 0.0)
-        pv[_k.INDEX["steer_angle"]] = 0.0
-        y = self._trim_guess(p, V)
+    def _newton_trim(
+        self, pv: np.ndarray, V: float, y: np.ndarray
+    ) -> tuple[np.ndarray, float, int, str]:
+        """Damped Newton on the symmetric trim equations from ``y``; (y, norm, iterations, why)."""
         rows = self._TRIM_ROWS
         norm = math.inf
         it = 0
@@ -487,14 +487,14 @@ class GroundModel:
             f = _k.rhs_batch(x[None, :], pv, False)[0]
             norm = float(np.linalg.norm(f))
             if not np.all(np.isfinite(f)):
-                raise TrimError(V, "the right-hand side is not finite along the Newton path")
+                return y, math.inf, it, "the right-hand side is not finite along the Newton path"
             if norm <= 0.01 * _RESIDUAL_TOL:
                 break
             G = self._trim_jac(x, pv)[rows]
             try:
                 dy = np.linalg.solve(G, -f[rows])
             except np.linalg.LinAlgError:
-                raise TrimError(V, "singular trim Jacobian") from None
+                return y, math.inf, it, "singular trim Jacobian"
             # damp large steps in attitude and strokes (keeps the air spring away from its pole)
             scale = max(1.0, abs(dy[2]) / 0.05, abs(dy[4]) / 0.05, abs(dy[5]) / 0.05)
             y = y + dy / scale
@@ -503,11 +503,55 @@ class GroundModel:
                 x = self._trim_state(V, y)
                 norm = float(np.linalg.norm(_k.rhs_batch(x[None, :], pv, False)[0]))
                 break
+        why = (
+            ""
+            if norm <= _RESIDUAL_TOL
+            else (f"Newton did not converge (residual {norm:.3g} after {it} steps)")
+        )
+        return y, norm, it, why
+
+    def _trim_by_homotopy(
+        self, pv: np.ndarray, p: AircraftParameters, V: float
+    ) -> tuple[np.ndarray, float, int, str]:
+        """Trim at ``V`` by marching in speed from a low speed where the hand guess converges.
+
+        The hand guess clips the strokes to their stops; near a stop (e.g. a nose strut close to
+        full extension at high speed, where lift and a nose-up C_m0 unload the nose) Newton from
+        that guess can fail although the trim exists. Each speed step starts from the previous
+        trim extrapolated linearly (secant); a failed step is halved.
+        """
+        V_lo = min(V, 20.0)
+        y, norm, total, why = self._newton_trim(pv, V_lo, self._trim_guess(p, V_lo))
+        if why:
+            return y, norm, total, why
+        V_prev, y_prev, slope = V_lo, y, np.zeros_like(y)
+        h = min(10.0, max(V - V_lo, 0.0))
+        while V_prev < V:
+            V_next = min(V, V_prev + h)
+            guess = y_prev + slope * (V_next - V_prev)
+            y, norm, it, why = self._newton_trim(pv, V_next, guess)
+            total += it
+            if why:
+                h *= 0.5
+                if h < 1e-3:
+                    return y, norm, total, why + f" (speed homotopy stalled at {V_prev:.4g} m/s)"
+                continue
+            slope = (y - y_prev) / (V_next - V_prev)
+            V_prev, y_prev = V_next, y
+            h = min(2.0 * h, 20.0)
+        return y_prev, norm, total, ""
+
+    def _solve_trim(self, p: AircraftParameters, V: float) -> TrimResult:
+        pv = _k.pack(p, 0.0)
+        pv[_k.INDEX["steer_angle"]] = 0.0
+        y, norm, it, why = self._newton_trim(pv, V, self._trim_guess(p, V))
+        if why and V > 20.0:
+            y, norm, it_h, why = self._trim_by_homotopy(pv, p, V)
+            it += it_h
+        if why:
+            raise TrimError(V, why)
         pv[_k.THRUST] = y[6]
         x = self._trim_state(V, y)
-        converged = norm <= _RESIDUAL_TOL
-        if not converged:
-            raise TrimError(V, f"Newton did not converge (residual {norm:.3g} after {it} steps)")
         aux = dict(zip(_k.AUX_NAMES, _k.aux_batch(x[None, :], pv, False)[0], strict=True))
         loads = np.array([aux["P_n"], aux["P_ml"], aux["P_mr"]])
         deltas = np.array([aux["delta_n"], aux["delta_ml"], aux["delta_mr"]])

@@ -126,3 +126,25 @@ def test_trim_does_not_move_when_the_smoothing_is_halved() -> None:
         # measured: at most 1.3e-10 (w at 125 m/s) in SI units, thrust 1e-12 relative
         assert np.abs(a.x - b.x).max() <= 1e-9
         assert b.thrust == pytest.approx(a.thrust, rel=1e-10)
+
+
+def test_trim_near_the_nose_extension_stop_by_speed_homotopy() -> None:
+    # With the calibrated default set the nose strut reaches its extension stop above ~115 m/s
+    # (lift and a nose-up C_m0 unload the nose). Newton from the hand guess, which clips the
+    # strokes to the stops, fails there; the trim falls back to a homotopy in speed. The
+    # reference is the definition of a trim: every reduced rate vanishes on the symmetric
+    # subspace, and the loads balance the weight less lift and thrust uplift.
+    from reduced_model import default_parameters
+
+    p = default_parameters()
+    model = GroundModel(p)
+    tr = model.trim_straight(125.0)
+    f = model.rhs(tr.x, steer_angle=0.0, thrust=tr.thrust)
+    assert np.linalg.norm(f) <= 1e-10
+    x = tr.x
+    assert x[1] == x[3] == x[5] == x[6] == 0.0 and x[10] == x[11]
+    assert tr.loads[0] > 0.0 and tr.strokes[0] < 0.01  # nose nearly topped out
+    # continuity with the direct Newton solution just below
+    tr2 = model.trim_straight(100.0)
+    assert np.linalg.norm(model.rhs(tr2.x, steer_angle=0.0, thrust=tr2.thrust)) <= 1e-10
+    assert tr2.thrust < tr.thrust

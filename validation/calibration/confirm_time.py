@@ -10,7 +10,7 @@
 
 Usage::
 
-    python validation/calibration/confirm_time.py validation/calibration/calibrated_uav.toml
+    python validation/calibration/confirm_time.py reduced_model/default_uav.toml
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ The file is the stored reference of tests/validation/test_calibration.py: the or
 segment stabilities and special points of the 77 m/s branch, each with its tolerance and a
 dated reason. Re-run only when the calibrated set (or the model) changes on purpose::
 
-    python validation/calibration/make_reference.py validation/calibration/calibrated_uav.toml
+    python validation/calibration/make_reference.py reduced_model/default_uav.toml
 """
 
 from __future__ import annotations
