@@ -58,6 +58,7 @@ _KIND_COLOURS = {
     "none": "#f4d6c6",
     "stop": "#e6e6e6",
 }
+_FAILED_COLOUR = "#fff7bc"
 _LEGEND = {
     "one": "one stable steady turn",
     "several": "several stable steady turns",
@@ -103,15 +104,20 @@ def _shade_atlas(ax, plane: Plane, theta_max: float) -> None:
         return
     theta = np.linspace(0.0, theta_max, 400)
     grid = atlas.kind_grid(theta)
+    failed = len(_KIND_ORDER)  # rows whose trim or branch failed: their own colour
     code = np.array(
-        [[_KIND_ORDER.index(k) if k in _KIND_ORDER else np.nan for k in row] for row in grid]
-    )
+        [
+            [failed if r.status == "failed" else _KIND_ORDER.index(k) if k in _KIND_ORDER
+             else np.nan for k in row]
+            for r, row in zip(atlas.rows, grid, strict=True)
+        ]
+    )  # fmt: skip
     vals = atlas.values
     # Rows hold the verdict at equally spaced values: one image row per value, cell edges
     # halfway between the values (a raster image keeps the SVG small).
     half = 0.5 * (vals[1] - vals[0])
-    cmap = ListedColormap([_KIND_COLOURS[k] for k in _KIND_ORDER])
-    ax.imshow(np.ma.masked_invalid(code), cmap=cmap, vmin=-0.5, vmax=len(_KIND_ORDER) - 0.5,
+    cmap = ListedColormap([_KIND_COLOURS[k] for k in _KIND_ORDER] + [_FAILED_COLOUR])
+    ax.imshow(np.ma.masked_invalid(code), cmap=cmap, vmin=-0.5, vmax=len(_KIND_ORDER) + 0.5,
               origin="lower", aspect="auto", interpolation="nearest", alpha=0.8, zorder=0,
               extent=(0.0, theta_max, vals[0] - half, vals[-1] + half))  # fmt: skip
 
@@ -190,6 +196,8 @@ def plot_plane(plane: Plane, stem: str | Path, title: str = "") -> list[Path]:
     if plane.atlas is not None:
         for kind in _KIND_ORDER:
             ax.fill_between([], [], color=_KIND_COLOURS[kind], label=_LEGEND[kind])
+        if any(r.status == "failed" for r in plane.atlas.rows):
+            ax.fill_between([], [], color=_FAILED_COLOUR, label="atlas value failed (no trim)")
     fig.legend(loc="outside lower center", ncol=4, fontsize=7, frameon=False)
     head = title or f"Two-parameter plane (θ_l, {_SYMBOL[plane.parameter]})"
     if plane.status != "ok":

@@ -886,9 +886,12 @@ def _section(
 
 
 def _atlas_row(params, parameter, value, V0, settings, V_floor) -> AtlasRow:
+    # A straight-run trim that diverges (no trim: the nose lifts off) may overflow on its way
+    # to failing; that is a failed row, not a warning (pytest turns warnings into errors).
     try:
-        st = _section(params, parameter, value, V0, settings, V_floor)
-    except (ValueError, TrimError, ArithmeticError) as exc:
+        with np.errstate(over="ignore", invalid="ignore"):
+            st = _section(params, parameter, value, V0, settings, V_floor)
+    except (ValueError, TrimError, ArithmeticError, RuntimeWarning) as exc:
         return AtlasRow(float(value), "failed", str(exc), (), ())
     return row_from_study(value, st)
 
@@ -1084,9 +1087,10 @@ def _plane(
     t3 = time.perf_counter()
     for v in sections:
         try:
-            secs.append((float(v), _section(params, parameter, float(v), base.V0,
-                                            section_settings, V_floor)))  # fmt: skip
-        except (ValueError, TrimError, ArithmeticError) as exc:
+            with np.errstate(over="ignore", invalid="ignore"):
+                secs.append((float(v), _section(params, parameter, float(v), base.V0,
+                                                section_settings, V_floor)))  # fmt: skip
+        except (ValueError, TrimError, ArithmeticError, RuntimeWarning) as exc:
             log.warning("%s section at %g failed: %s", parameter, v, exc)
     t_sections = time.perf_counter() - t3
     merged = _dedupe(curves, origin)
@@ -1139,8 +1143,9 @@ def _dedupe(
 def _atlas_seed(params, parameter, value, V0, kind, theta, settings, V_floor):
     """The engine point at θ_l ≈ ``theta`` of the atlas branch at ``value`` (for a new curve)."""
     try:
-        st = _section(params, parameter, value, V0, settings, V_floor)
-    except (ValueError, TrimError, ArithmeticError):
+        with np.errstate(over="ignore", invalid="ignore"):
+            st = _section(params, parameter, value, V0, settings, V_floor)
+    except (ValueError, TrimError, ArithmeticError, RuntimeWarning):
         return None
     if st.branch is None:
         return None

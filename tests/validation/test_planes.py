@@ -42,11 +42,12 @@ def v0_study():
 
 @pytest.fixture(scope="module")
 def failing_study():
-    # C_m0 = 0.06 lifts the nose off at straight runs above ~92 m/s: no trim exists there, so
-    # every curve that climbs in V0 must stop part-way (the model raises; the study turns it
-    # into a failed evaluation) and the atlas rows up there fail.
+    # C_m0 = 0.1 lifts the nose off at straight runs above ~84 m/s (trim: 82 m/s exists, 86 m/s
+    # not, with the spec set): no trim exists there, so every curve that climbs in V0 must stop
+    # part-way (the model raises; the study turns it into a failed evaluation) and the atlas
+    # rows up there fail.
     return two_parameter_study(
-        spec_parameters().replace(C_m0=0.06), planes=("V0",), atlas_points=4, sections={},
+        spec_parameters().replace(C_m0=0.1), planes=("V0",), atlas_points=5, sections={},
         bounds={"V0": (70.0, 110.0)},
     )  # fmt: skip
 
@@ -156,12 +157,13 @@ def test_failing_curves_keep_their_points(failing_study):
         assert c.status == "partial", c.message
         assert "NEWTON_FAILED" in c.message
         assert len(c) > 10
-        # the points up to the failure are kept; it is where the trim stops existing
-        assert 85.0 < float(np.max(c.value)) < 96.0
+        # the points up to the failure are kept; the failure is at or before the speed where
+        # the trim stops existing (the turning states unload the nose earlier than the trim)
+        assert 78.0 < float(np.max(c.value)) < 87.0
         assert float(np.min(c.value)) == pytest.approx(70.0)  # the other end is normal
     rows = {round(r.value, 3): r for r in plane.atlas.rows}
-    assert rows[70.0].status == "ok" and rows[83.333].status == "ok"
-    for v in (96.667, 110.0):
+    assert rows[70.0].status == "ok" and rows[80.0].status == "ok"
+    for v in (90.0, 100.0, 110.0):
         assert rows[v].status == "failed"
         assert "no straight-run trim" in rows[v].message
     # the atlas check runs on the rows that exist
