@@ -250,12 +250,17 @@ def test_simulate_short_run_writes_files(tmp_path):
 
 
 def test_simulate_failed_run_is_written_with_status(cli, tmp_path):
-    # 0.1 rad at 77 m/s lifts the inner main wheel (see test_simulate): not bad input, so the
-    # files are written, the status says why, and the exit status is 0 (a result, not an error).
+    # With the spec's uncalibrated set, 0.1 rad at 77 m/s lifts the inner main wheel (see
+    # test_simulate): not bad input, so the files are written, the status says why, and the exit
+    # status is 0 (a result, not an error).
+    from reduced_model.parameters import SPEC_PARAMETER_FILE, default_parameter_path
+
+    spec_file = default_parameter_path().with_name(SPEC_PARAMETER_FILE)
     out = tmp_path / "fail"
     proc = cli(
-        "simulate", "--steer", "0.1", "--t-end", "30", "--quiet", "--no-plots", "--out", str(out)
-    )
+        "simulate", "--params", str(spec_file), "--steer", "0.1", "--t-end", "30", "--quiet",
+        "--no-plots", "--out", str(out),
+    )  # fmt: skip
     assert proc.returncode == 0 and proc.stderr == ""
     assert proc.stdout.startswith("reduced run: liftoff at t = ")
     summary = json.loads((out / "summary.json").read_text())
