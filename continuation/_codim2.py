@@ -230,21 +230,44 @@ class _Field:
         p[self.j] = pj
         return p
 
+    # A field that raises where it is undefined (a parameter leaving its physical range after a
+    # predictor step, a failed inner solve) gives NaN, as in continue_equilibria: the corrector
+    # rejects the step and the curve ends with a status instead of losing its points.
+    _FAILURES = (ArithmeticError, ValueError, np.linalg.LinAlgError)
+
     def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         self.nfev += 1
-        return self.prob.rhs(x, p)
+        try:
+            return self.prob.rhs(x, p)
+        except ContinuationError:
+            raise
+        except self._FAILURES as exc:
+            logger.warning("f raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full(self.n, np.nan)
 
     def A(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         self.njev += 1
         if not self.analytic:
             self.nfev += 2 * self.n
-        J = self.prob.jac_x(x, p)
+        try:
+            J = self.prob.jac_x(x, p)
+        except ContinuationError:
+            raise
+        except self._FAILURES as exc:
+            logger.warning("jac raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full((self.n, self.n), np.nan)
         return J.toarray() if sp.issparse(J) else np.asarray(J, dtype=float)
 
     def fp(self, x: np.ndarray, p: np.ndarray, k: int) -> np.ndarray:
         if self.prob.dfdp is None:
             self.nfev += 2
-        return self.prob.jac_p(x, p, k)
+        try:
+            return self.prob.jac_p(x, p, k)
+        except ContinuationError:
+            raise
+        except self._FAILURES as exc:
+            logger.warning("dfdp raised %s at p = %s; treated as NaN", exc.__class__.__name__, p)
+            return np.full(self.n, np.nan)
 
     def dA_dir(self, x: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``d/dt f_x(x + t u)`` at ``t = 0`` (central difference along the unit ``u``)."""
@@ -870,7 +893,11 @@ def _point_info(system: _AnySystem, y: np.ndarray, settings: Settings) -> _Point
         if kappa > 0:
             omega = float(np.sqrt(kappa))
             forms = MultilinearForms(F.prob, x, p, jacobian=A)
-            l1 = first_lyapunov_coefficient(F.prob, x, p, omega, forms=forms)
+            try:
+                l1 = first_lyapunov_coefficient(F.prob, x, p, omega, forms=forms)
+            except np.linalg.LinAlgError:
+                # singular (A - 2iωI) or A next to a BT/ZH point: no GH test value here
+                l1 = np.nan
             F.nfev += forms.nfev
             F.njev += forms.njev
             extra["l1"] = l1
@@ -1003,7 +1030,12 @@ def _defining_function(system, kind, a, b, settings):
             if y[-1] <= 0:
                 return np.nan
             forms = MultilinearForms(F.prob, x, p)
-            val = first_lyapunov_coefficient(F.prob, x, p, float(np.sqrt(y[-1])), forms=forms)
+            try:
+                val = first_lyapunov_coefficient(
+                    F.prob, x, p, float(np.sqrt(y[-1])), forms=forms
+                )
+            except np.linalg.LinAlgError:
+                return np.nan
             F.nfev += forms.nfev
             F.njev += forms.njev + 1
             return val

@@ -485,9 +485,14 @@ class GroundModel:
             pv[_k.THRUST] = y[6]
             x = self._trim_state(V, y)
             f = _k.rhs_batch(x[None, :], pv, False)[0]
-            norm = float(np.linalg.norm(f))
+            # check finiteness before the norm: an overflowing iterate is a failed trim, not a
+            # RuntimeWarning from the norm
             if not np.all(np.isfinite(f)):
                 return y, math.inf, it, "the right-hand side is not finite along the Newton path"
+            with np.errstate(over="ignore"):
+                norm = float(np.linalg.norm(f))
+            if not math.isfinite(norm):
+                return y, math.inf, it, "the right-hand side overflows along the Newton path"
             if norm <= 0.01 * _RESIDUAL_TOL:
                 break
             G = self._trim_jac(x, pv)[rows]

@@ -316,6 +316,25 @@ def test_max_steps_and_newton_failure_are_statuses():
     assert "did not converge" in curve.message
 
 
+def test_field_raising_mid_curve_ends_with_status_and_keeps_points():
+    # A field that raises where it is undefined (here beyond b2 = 1.3, as a physical model
+    # refuses a parameter out of range) must not lose the curve: the points up to there stay
+    # on the exact fold curve and the run ends with a failed status.
+    def guarded(x, p):
+        if p[1] > 1.3:
+            raise ValueError(f"b2 = {p[1]} outside the model's range")
+        return cusp(x, p)
+
+    prob = Problem(guarded, [-1 / np.sqrt(3)], [2 / (3 * np.sqrt(3)), 1.0], jac=cusp_jac)
+    lp = SpecialPoint("LP", 0, prob.x0, prob.p0, True)
+    curve = continue_fold(prob, lp, (0, 1), [(-1, 1), (-1, 2)], SETTINGS, direction="forward")
+    assert curve.status is Status.NEWTON_FAILED and not curve.success
+    assert len(curve) > 3 and np.all(curve.p[:, 1] <= 1.3)
+    assert curve.p[-1, 1] > 1.3 - 0.1  # it got close to the edge before stopping
+    x = curve.x[:, 0]
+    assert np.max(np.abs(curve.p[:, 1] - 3 * x**2)) < 1e-8
+
+
 def test_bad_input():
     prob = Problem(cusp, [0.0], [0.0, 0.0])
     lp = SpecialPoint("LP", 0, [0.0], [0.0, 0.0], True)
