@@ -1040,13 +1040,31 @@ def slow_mode(eigenvalues: np.ndarray) -> complex | None:
     return slow[0] if slow else None
 
 
+def dominant_slow_mode(eigenvalues: np.ndarray, separation: float = 1.5) -> complex | None:
+    """:func:`slow_mode` if it dominates: every other slow mode decays at least
+    ``separation`` times faster (otherwise two slow modes mix in the response and no single
+    rate can be read from it; the dominant-mode check is then not applicable)."""
+    target = slow_mode(eigenvalues)
+    if target is None:
+        return None
+    others = [
+        abs(e.real)
+        for e in _mode_groups(eigenvalues)
+        if abs(e) < SLOW_MODE_LIMIT and abs(e - target) > 1e-12
+    ]
+    if others and min(others) < separation * abs(target.real):
+        return None
+    return target
+
+
 def _fit_window(pred: Prediction, ts: TimeSeries) -> tuple[float, float, int, float]:
     """Window [t0, t1], model order and largest sample spacing of the dominant-mode fit.
 
     The target is :func:`slow_mode`. Every mode that decays no faster than 1.5 times the
     target is fitted with it (order = their count, a pair counting 2); the window starts once
-    the faster modes have decayed by e^-6 relative to the target (and at least 10 s after the
-    step, where the response is linear) and lasts 6 time constants of the target (up to the
+    the faster modes have decayed by e^-9 relative to the target, at least 10 s after the
+    step and once the speed stays within 1 % of its final value (the linear regime), and lasts
+    8 time constants of the target (up to the
     end of the run); the sampling resolves the fastest fitted frequency.
     """
     modes = _mode_groups(pred.eigenvalues)
@@ -1057,8 +1075,13 @@ def _fit_window(pred: Prediction, ts: TimeSeries) -> tuple[float, float, int, fl
     exc = [abs(m.real) for m in modes if m not in inc]
     t_step = float(ts.metadata.get("test_point", {}).get("t_step", 2.0))
     gap = max(min(exc) - s_t, 1e-6) if exc else 10.0 * s_t
-    t0 = t_step + max(10.0, 6.0 / gap)
-    t1 = min(float(ts.t[-1]), t0 + 6.0 / max(s_t, 1e-6))
+    # Linear regime: from the time the speed stays within 1 % of its final value (the run's
+    # own data; a straight-run start far below the turn's speed is far from linear at first).
+    V = np.asarray(ts.channel("V"))
+    far = np.flatnonzero(np.abs(V - V[-1]) > 0.01 * abs(V[-1]))
+    t_lin = float(ts.t[far[-1]]) if far.size else t_step
+    t0 = max(t_step + max(10.0, 9.0 / gap), t_lin)
+    t1 = min(float(ts.t[-1]), t0 + 8.0 / max(s_t, 1e-6))
     order = sum(2 if abs(m.imag) > 0 else 1 for m in inc)
     dt_max = 0.3 / max(max(abs(m) for m in inc), 1e-9)
     return t0, t1, order, dt_max
@@ -1076,7 +1099,7 @@ def mode_checks(
     """
     if prediction.kind != "steady" or prediction.eigenvalues.size == 0:
         return (), None
-    lam_J = slow_mode(prediction.eigenvalues)
+    lam_J = dominant_slow_mode(prediction.eigenvalues)
     if lam_J is None:
         return (), None
     fits: list[ModeFit] = []
@@ -1272,11 +1295,12 @@ def _candidates(
             # rate is small, for the growth-rate sign check), then spread out.
             a = hopf[ends[0]]
             b = region.hi if abs(a - region.lo) <= abs(a - region.hi) else region.lo
-            thetas = [a + f * (b - a) for f in (0.05, 0.12, 0.3, 0.6, 0.85)]
+            thetas = [a + f * (b - a) for f in (0.05, 0.12, 0.3, 0.5, 0.7)]
         elif region.lo > 0:
-            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.85)]
+            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.8)]
         else:
             thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15)]
+        per_theta: list[list[tuple[float, float]]] = []
         for th in thetas:
             eqs = [e for e in equilibria_at(study, th, model) if e.segment == region.label]
             if not eqs:
@@ -1284,10 +1308,18 @@ def _candidates(
             Ve = eqs[0].V
             sigma = float(np.max(eqs[0].eigenvalues.real))
             # A-like (just below the steady speed), B-like (well below), then around it; low
-            # starts last (a step at low speed and large angle can bring the aircraft to rest).
-            for g in (0.975, 0.75, 1.03, 0.9, 0.5, 0.6, 1.1, 0.35):
-                if _settles_in(Ve, Ve * g, sigma, t_end):
-                    out.append((th, Ve * g))
+            # starts later (a step at low speed and large angle can bring the aircraft to
+            # rest, but a slower turn-in can also avoid that).
+            per_theta.append(
+                [
+                    (th, Ve * g)
+                    for g in (0.975, 0.75, 1.03, 0.5, 0.9, 0.35, 0.6, 1.1)
+                    if _settles_in(Ve, Ve * g, sigma, t_end)
+                ]
+            )
+        # interleaved: every angle's first choice before any angle's second
+        for j in range(max((len(c) for c in per_theta), default=0)):
+            out += [c[j] for c in per_theta if j < len(c)]
     else:
         # In the half of the stable stretch nearer the Hopf point: toward its other end the
         # family approaches a canard explosion / homoclinic orbit where the period and the
@@ -1334,7 +1366,7 @@ def _robust_prediction(
 
 
 _NAMES = "ABCDEFGH"
-MAX_REJECTED = 8
+MAX_REJECTED = 14
 """Rejected check runs after which a region stops being screened (it is then reported short)."""
 
 
@@ -1429,7 +1461,9 @@ def choose_test_points(
         rounds += 1
         batch: list[tuple[_Region, ValidationPoint]] = []
         for reg in regions:
-            k = need[reg.label]
+            # two spare candidates per short region and round: most rejections are runs that
+            # fail within seconds, and the batch runs in parallel
+            k = need[reg.label] + 2 if need[reg.label] > 0 else 0
             take = []
             rest = []
             per_th: dict[float, int] = {}
@@ -1503,7 +1537,7 @@ def choose_test_points(
         for r in short:
             log.info("region %s: %d point(s) short (no unambiguous candidate left)", r, short[r])
         if donors and spare:
-            extra_pts = choose_extra(study, donors, pending, spare, t_end, mapper, progress)
+            extra_pts = choose_extra(study, donors, pending, spare, t_end, mapper, progress, chosen)
             chosen += extra_pts
     chosen.sort(key=lambda c: (c[0].order, c[0].kind != "steady", c[1].steer_angle, -c[1].V_init))
     out = []
@@ -1523,6 +1557,7 @@ def choose_extra(
     t_end: float,
     mapper: MapFn,
     progress: Callable[[str], None] | None,
+    taken: Sequence[tuple[_Region, ValidationPoint, TimeSeries | None]] = (),
 ) -> list[tuple[_Region, ValidationPoint, TimeSeries | None]]:
     """Fill ``spare`` slots from the donor regions' remaining candidates (screened)."""
     got: list[tuple[_Region, ValidationPoint, TimeSeries | None]] = []
@@ -1530,7 +1565,18 @@ def choose_extra(
         batch = []
         for d in donors * 2:  # up to two candidates per donor and batch (parallel runs)
             if pending[d.label] and len(batch) < 2 * spare:
-                th, vi, pred = pending[d.label].pop(0)
+                # the candidate at the least-used steering angle first (spread the points)
+                def uses(
+                    c: tuple[float, float, Prediction], d: _Region = d, batch: list = batch
+                ) -> int:
+                    return sum(
+                        1
+                        for r, p, _ in (*taken, *got)
+                        if r.label == d.label and abs(p.steer_angle - c[0]) < 1e-12
+                    ) + sum(1 for r, p in batch if r.label == d.label and p.steer_angle == c[0])
+
+                k = min(range(len(pending[d.label])), key=lambda i: uses(pending[d.label][i]))
+                th, vi, pred = pending[d.label].pop(k)
                 batch.append(
                     (
                         d,
@@ -1794,7 +1840,9 @@ def validate(
     t_end : float
         Longest run [s].
     workers : int
-        Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1 runs in-process.
+        Worker processes (``concurrent.futures.ProcessPoolExecutor``, spawn start method: a
+        script calling this must guard its entry with ``if __name__ == "__main__":``); 1 runs
+        everything in-process.
     dask_address : str, optional
         Run the points on a Dask cluster (``"local"`` starts a local one).
     break_tyres : float, optional
@@ -1824,6 +1872,14 @@ def validate(
             pts = choose_test_points(study, t_end=t_end, map_fn=ex.map, progress=say, runs=runs)
             if len(pts) < 8:
                 notes.append(f"only {len(pts)} unambiguous points found (8 wanted)")
+            covered = {q.prediction.region for q in pts if q.prediction is not None}
+            for reg in _regions(study):
+                if reg.label not in covered:
+                    notes.append(
+                        f"region {reg.label} (theta {reg.lo:.4g}..{reg.hi:.4g} rad) has no "
+                        f"point: no candidate whose reduced run settles on it within "
+                        f"{t_end:g} s (straight run, then the steering step)"
+                    )
         else:
             pts = with_predictions(study, points)
         timings["reduced_runs"] = time.perf_counter() - t1
