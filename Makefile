@@ -1,5 +1,5 @@
 # Two entry points for a fresh machine with only Python 3.11 and pip:
-#   make report  - the main job on the default parameter set
+#   make report  - the main job: the A-H validation and its report (out/report/report.html)
 #   make test    - the whole test suite (slow suites excluded; `make test-slow` runs them too)
 PYTHON ?= python3
 VENV := .venv
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 report: $(STAMP)
-	$(BIN)/uavbif simulate --out out/simulate
+	$(BIN)/uavbif validate --out out/report
 
 test: $(STAMP)
 	$(BIN)/ruff check .
