@@ -20,13 +20,15 @@ attractor the motion ends on:
     the lateral motion settles in seconds, so a run travels nearly vertically in the (θ, V)
     plane and cannot cross a *stable* equilibrium curve there (the paper's claim: the
     motion never crosses the solution curves). Unstable equilibria do not hold it: it passes
-    them. The motion therefore goes from V_init in the direction of its initial speed change
-    (the sign of du/dt at the trimmed straight-run state with the steering applied) to the
-    first stable object in that direction, and ends there; when V_init lies inside a stable
-    cycle's speed band, it ends on that cycle. When there is no stable object in that
-    direction the diagram predicts **no attractor** (class ``none``): the motion leaves the
-    diagram (it stops, lifts a wheel, rolls over or diverges - which of these, the diagram
-    cannot say).
+    them. The motion therefore goes from V_init in the direction of its speed change to the
+    first stable object in that direction, and ends there. The direction: above the fastest
+    equilibrium at that θ the speed falls, below the slowest it rises (the quasi-steady speed
+    change vanishes only at equilibria); between equilibria it is the sign of du/dt at the
+    trimmed straight-run state with the steering applied (one right-hand-side evaluation).
+    When V_init lies inside a stable cycle's speed band, it ends on that cycle. When there is
+    no stable object in that direction the diagram predicts **no attractor** (class
+    ``none``): the motion leaves the diagram (it stops, lifts a wheel, rolls over or
+    diverges - which of these, the diagram cannot say).
 
     Limits of the rule: (i) the tyre loads along the transient are not known from the
     diagram, so a wheel lift-off during the first seconds after a hard steering step at
@@ -160,6 +162,20 @@ class Diagram:
     description: tuple[str, ...]
     wall_time: float
     V_floor: float
+    branches: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    """(θ [rad], V [m/s]) of every computed branch (stable and unstable points, cut at the
+    speed floor): where the equilibria are at a given θ."""
+
+    def equilibrium_speeds(self, theta: float) -> list[float]:
+        """Speeds [m/s] of all equilibria of the diagram at θ_l = ``theta``."""
+        out = []
+        for th, V in self.branches:
+            d = th - theta
+            for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+                if d[i] != d[i + 1]:
+                    a = d[i] / (d[i] - d[i + 1])
+                    out.append(float(V[i] + a * (V[i + 1] - V[i])))
+        return out
 
 
 def _on_branches(theta: float, V: float, branches: Sequence[tuple[np.ndarray, np.ndarray]]):
@@ -251,18 +267,28 @@ def continuation_diagram(
                 f"extra branch {tag} from Newton at theta {th:.4g} rad (guess: straight trim at "
                 f"{Vs:.3g} m/s), V = {V_eq:.4g} m/s: {len(br)} points, {br.status.name}; {sps}"
             )
-    return Diagram(tuple(objects), tuple(desc), time.perf_counter() - t0, study.V_floor)
+    cut = tuple((th[V >= study.V_floor], V[V >= study.V_floor]) for th, V in branches)
+    return Diagram(tuple(objects), tuple(desc), time.perf_counter() - t0, study.V_floor, cut)
 
 
 def predict(diagram: Diagram, theta: float, V_init: float, direction: float) -> str:
     """The continuation map's class of one cell (the rule of the module docstring).
 
-    ``direction`` is the initial speed change du/dt [m/s²] (its sign is used).
+    ``direction`` is the initial speed change du/dt [m/s²]; its sign is used only when
+    ``V_init`` lies between equilibria of the diagram at this θ. Above the fastest equilibrium
+    the speed must fall and below the slowest it must rise (the quasi-steady speed change is
+    continuous in V and vanishes only at equilibria; far above, drag exceeds the thrust; far
+    below, the thrust wins), whatever the first instant after the step says.
     """
     bands = [(lo, hi, o.label) for o in diagram.objects for lo, hi in o.at(theta)]
     inside = [b for b in bands if b[0] <= V_init <= b[1] and b[0] < b[1]]
     if inside:
         return inside[0][2]
+    speeds = diagram.equilibrium_speeds(theta)
+    if speeds and V_init > max(speeds):
+        direction = -1.0
+    elif speeds and V_init < min(speeds):
+        direction = 1.0
     if direction < 0.0:
         below = [b for b in bands if b[1] <= V_init]
         return max(below)[2] if below else NONE

@@ -65,6 +65,14 @@ def test_vs_bruteforce_rule_on_a_constructed_diagram() -> None:
     assert vs.predict(d, 0.5, 15.0, -1.0) == "S"
     assert vs.predict(d, 0.5, 5.0, -1.0) == vs.NONE  # nothing below: no attractor
     assert vs.predict(d, 0.5, 90.0, +1.0) == vs.NONE
+    # with the branches known, the sign outside the equilibria is fixed by the diagram: above
+    # the fastest equilibrium the speed falls, below the slowest it rises
+    branches = ((th, vs.np.array([70.0, 60.0])), (th, vs.np.array([10.0, 5.0])))
+    d2 = vs.Diagram((fast, slow, cyc), (), 0.0, 0.5, branches)
+    assert sorted(d2.equilibrium_speeds(0.5)) == [7.5, 65.0]
+    assert vs.predict(d2, 0.5, 90.0, +1.0) == "F"
+    assert vs.predict(d2, 0.5, 5.0, -1.0) == "S"
+    assert vs.predict(d2, 0.5, 40.0, -1.0) == "C"  # between equilibria: the given sign
     run = {"status": "completed", "kind": "steady", "V_final": 65.5, "V_mean": 65.5}
     assert vs.brute_class(d, 0.5, run) == "F"  # within 2 % + 0.2 m/s of 65
     run["V_final"] = 50.0
