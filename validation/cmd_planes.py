@@ -273,19 +273,11 @@ def run_paper(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m validation.cmd_planes planes|paper ...``)."""
-    from reduced_model import ParameterError
-    from validation.cli import UsageError, _Parser
+    """Stand-alone entry point (``python -m validation.cmd_planes planes|paper ...``), through the
+    one CLI (same messages and exit codes)."""
+    from validation.cli import main as cli_main
 
-    parser = _Parser(prog="uavbif")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    add_parser(sub)
-    try:
-        args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-        return int(args.handler(args))
-    except (UsageError, ParameterError, OSError) as exc:
-        print(f"uavbif: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
+    return cli_main(list(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":  # pragma: no cover
