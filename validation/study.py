@@ -499,29 +499,11 @@ class SteeringStudy:
 
         Linear interpolation between branch points; NaN if the branch never reaches ``V``.
         """
-        best, best_d = math.nan, math.inf
-        d = self.V - V
-        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
-            if d[i] == d[i + 1]:
-                continue
-            a = d[i] / (d[i] - d[i + 1])
-            th = float(self.theta[i] + a * (self.theta[i + 1] - self.theta[i]))
-            if abs(th - near) < best_d:
-                best, best_d = th, abs(th - near)
-        return best
+        return _nearest_crossing(self.V, V, self.theta, near)
 
     def speed_at_theta(self, theta: float, near_V: float) -> float:
         """Speed where the branch passes θ_l = ``theta``, on the crossing nearest ``near_V``."""
-        best, best_d = math.nan, math.inf
-        d = self.theta - theta
-        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
-            if d[i] == d[i + 1]:
-                continue
-            a = d[i] / (d[i] - d[i + 1])
-            V = float(self.V[i] + a * (self.V[i + 1] - self.V[i]))
-            if abs(V - near_V) < best_d:
-                best, best_d = V, abs(V - near_V)
-        return best
+        return _nearest_crossing(self.theta, theta, self.V, near_V)
 
     # -- export -----------------------------------------------------------------------------
     def to_rows(self) -> list[dict[str, Any]]:
@@ -1120,3 +1102,18 @@ def attractor_map(
             if progress is not None:
                 progress("attractors", n, float(theta), V_fin)
     return tuple(out)
+
+
+def _nearest_crossing(along: np.ndarray, level: float, other: np.ndarray, near: float) -> float:
+    """Value of ``other`` where ``along`` crosses ``level`` (linear interpolation between
+    points), on the crossing whose value is nearest ``near``; NaN if there is none."""
+    best, best_d = math.nan, math.inf
+    d = along - level
+    for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+        if d[i] == d[i + 1]:
+            continue
+        a = d[i] / (d[i] - d[i + 1])
+        value = float(other[i] + a * (other[i + 1] - other[i]))
+        if abs(value - near) < best_d:
+            best, best_d = value, abs(value - near)
+    return best
