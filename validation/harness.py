@@ -56,6 +56,7 @@ from reduced_model import (
     classify,
     simulate_test_point,
 )
+from validation._arrays import frozen_array
 
 __all__ = [
     "CLASSIFY_OPTIONS",
@@ -143,12 +144,6 @@ def _classify(ts: TimeSeries, prediction: Prediction | None) -> Outcome:
 # ---------------------------------------------------------------------------------------------
 # Records
 # ---------------------------------------------------------------------------------------------
-def _ro(a: Any, dtype: Any = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True)
 class Equilibrium:
     """One steady turn of the branch at a steering angle (Newton-refined).
@@ -171,8 +166,8 @@ class Equilibrium:
     converged: bool
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x", _ro(self.x))
-        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+        object.__setattr__(self, "x", frozen_array(self.x))
+        object.__setattr__(self, "eigenvalues", frozen_array(self.eigenvalues, complex))
 
     @property
     def stable(self) -> bool:
@@ -201,7 +196,7 @@ class Prediction:
         if self.kind not in ("steady", "periodic"):
             raise ValueError(f"Prediction.kind must be 'steady' or 'periodic', got {self.kind!r}")
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
-        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+        object.__setattr__(self, "eigenvalues", frozen_array(self.eigenvalues, complex))
 
     def __reduce__(self) -> tuple[Any, ...]:
         # read-only mappings do not pickle; worker processes receive plain copies
@@ -353,7 +348,7 @@ class ModeFit:
     message: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "eigenvalues", _ro(self.eigenvalues, complex))
+        object.__setattr__(self, "eigenvalues", frozen_array(self.eigenvalues, complex))
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -61,6 +61,7 @@ from continuation import (
     continue_hopf,
 )
 from reduced_model import AircraftParameters, GroundModel, TrimError
+from validation._arrays import frozen_array
 from validation.study import HopfMode, StagePoint, SteeringStudy, steering_study
 
 __all__ = [
@@ -140,12 +141,6 @@ ProgressFn = Callable[[str, int, int], None]
 """``progress(stage, done, total)``: e.g. ``("V0 curves", 2, 3)``, ``("V0 atlas", 17, 40)``."""
 
 _THETA_MAX = math.pi / 2
-
-
-def _frozen(a: Any, dtype: Any = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 def _num(v: Any) -> Any:
@@ -276,8 +271,8 @@ class PlaneCurve:
 
     def __post_init__(self) -> None:
         for name in ("theta", "value", "V", "l1"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
-        object.__setattr__(self, "hopf", _frozen(self.hopf, bool))
+            object.__setattr__(self, name, frozen_array(getattr(self, name)))
+        object.__setattr__(self, "hopf", frozen_array(self.hopf, bool))
         object.__setattr__(self, "starts", tuple(self.starts))
 
     def __len__(self) -> int:
@@ -469,7 +464,7 @@ class Atlas:
     wall_time: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "values", _frozen(self.values))
+        object.__setattr__(self, "values", frozen_array(self.values))
         object.__setattr__(self, "rows", tuple(self.rows))
 
     def kind_grid(self, theta: np.ndarray) -> list[list[str]]:

@@ -41,6 +41,7 @@ from continuation import (
     continue_equilibria,
 )
 from reduced_model import REDUCED_STATES, AircraftParameters, GroundModel, TrimError, state_index
+from validation._arrays import freeze_fields
 
 __all__ = [
     "DEFAULT_BRANCH_SETTINGS",
@@ -247,9 +248,7 @@ class StagePoint:
     steering_share: float = math.nan
 
     def __post_init__(self) -> None:
-        x = np.array(self.x, dtype=float)
-        x.setflags(write=False)
-        object.__setattr__(self, "x", x)
+        freeze_fields(self, ("x",))
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
 
     def to_dict(self) -> dict[str, Any]:
@@ -347,19 +346,12 @@ class CycleFamily:
     message: str
 
     def __post_init__(self) -> None:
-        for name in (
+        freeze_fields(self, (
             "theta", "period", "V_min", "V_max", "V_mean", "beta_min", "beta_max",
             "beta_mean", "r_min", "r_max", "r_mean",
-        ):  # fmt: skip
-            a = np.array(getattr(self, name), dtype=float)
-            a.setflags(write=False)
-            object.__setattr__(self, name, a)
-        s = np.array(self.stable, dtype=bool)
-        s.setflags(write=False)
-        object.__setattr__(self, "stable", s)
-        n = np.array(self.n_unstable, dtype=int)
-        n.setflags(write=False)
-        object.__setattr__(self, "n_unstable", n)
+        ))  # fmt: skip
+        freeze_fields(self, ("stable",), bool)
+        freeze_fields(self, ("n_unstable",), int)
 
     def __len__(self) -> int:
         return self.theta.size
@@ -447,16 +439,9 @@ class SteeringStudy:
     V_floor: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("theta", "V", "beta", "r", "x"):
-            a = np.array(getattr(self, name), dtype=float)
-            a.setflags(write=False)
-            object.__setattr__(self, name, a)
-        s = np.array(self.stable, dtype=bool)
-        s.setflags(write=False)
-        object.__setattr__(self, "stable", s)
-        n = np.array(self.n_unstable, dtype=int)
-        n.setflags(write=False)
-        object.__setattr__(self, "n_unstable", n)
+        freeze_fields(self, ("theta", "V", "beta", "r", "x"))
+        freeze_fields(self, ("stable",), bool)
+        freeze_fields(self, ("n_unstable",), int)
         for name in ("special_points", "segments", "cycles", "stages"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
 
