@@ -142,8 +142,19 @@ def smooth_atan2(y, x, eps):
 
     Equal to atan2 to O(eps²/V²) for x > 0, smooth everywhere except a steep (width ~eps)
     transition on the negative x axis; ``eps`` in the units of x and y.
+
+    For ``Re x <= 0`` the same function is evaluated as ``2 atan(y (R - x) / (y² + eps²))``,
+    R = sqrt(x² + y² + eps²) (multiply by (R - x)/(R - x) and use R² - x² = y² + eps²). The
+    textbook form cancels there: with |y| < 1e-8 |x|, R + x rounds to exactly 0 and the kernel
+    raised ZeroDivisionError (a Newton trial state of the multibody settle with u = -3.9e12,
+    v_fin = -4e4 m/s). The rewritten denominator is >= eps² > 0. Both forms are the same
+    analytic function, so the value is unchanged (bit for bit for x > 0) and complex-step
+    derivatives stay exact on both sides of the switch.
     """
-    return 2.0 * np.arctan(y / (np.sqrt(x * x + y * y + eps * eps) + x))
+    R = np.sqrt(x * x + y * y + eps * eps)
+    if x.real > 0.0:
+        return 2.0 * np.arctan(y / (R + x))
+    return 2.0 * np.arctan(y * (R - x) / (y * y + eps * eps))
 
 
 # -- oleo-pneumatic strut (model_spec §3.5) ---------------------------------------------------

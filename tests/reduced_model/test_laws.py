@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -235,3 +236,97 @@ def test_airframe_loads_straight_run() -> None:
 def test_gear_constants_rejects_unknown_gear() -> None:
     with pytest.raises(ValueError, match="gear"):
         laws.gear_constants(PARAMS, "x")  # type: ignore[arg-type]
+
+
+# -- the regularised atan2 of the aerodynamic angles (alpha, fin sideslip) -------------------
+# A Newton trial state of the multibody settle at 77 m/s with candidate_C1.toml: u hugely
+# negative, |v_fin| < 1e-8 |u|. The textbook form 2 atan(y / (R + x)) cancelled to 0 / 0 there
+# (ZeroDivisionError from the numba kernel, the settle was lost as SOLVER_FAILED).
+C1_FILE = Path(__file__).resolve().parents[2] / "validation" / "calibration" / "candidate_C1.toml"
+C1_TRIAL_STATE = (
+    -3917985281356.9644, -41449.44910072501, 1043763080140.7305,
+    -167.3021258680638, -17960.202661340365, -2355.620141054548,
+)  # fmt: skip
+
+
+def _smooth_atan2_ref(y: float, x: float, eps: float) -> float:
+    """Closed form of the regularised atan2 through libm's atan2: with Y = sgn(y) sqrt(y² + eps²)
+    the point (x, Y) has radius R, so 2 atan(Y / (R + x)) = atan2(Y, x) and the regularised
+    angle is 2 atan((y / Y) tan(atan2(Y, x) / 2))."""
+    Y = math.copysign(math.sqrt(y * y + eps * eps), y)
+    return 2.0 * math.atan(y / Y * math.tan(0.5 * math.atan2(Y, x)))
+
+
+def test_smooth_atan2_closed_form_on_both_sides_of_the_switch() -> None:
+    from reduced_model import _kernels as K
+
+    eps = 0.01
+    cases = [(-4.1e4, -3.9e12), (3.0, -1e9), (-2.0, -50.0), (0.7, -1e-3), (5.0, 77.0),
+             (1e-3, -20.0), (-1e-3, 0.5), (0.0, -77.0), (0.0, 30.0), (0.0, -1e15)]  # fmt: skip
+    for y, x in cases:
+        g = K.smooth_atan2(y, x, eps)
+        assert math.isfinite(g)
+        assert g == pytest.approx(_smooth_atan2_ref(y, x, eps), rel=1e-13, abs=1e-15)
+    # on the negative x axis the regularisation passes through 0 (2 atan(0) = 0, exactly)
+    for x in (-1e15, -77.0, -1e-6):
+        assert K.smooth_atan2(0.0, x, eps) == 0.0
+    # across the switch of forms at x = 0 the value is continuous (both equal 2 atan(y / R))
+    for y in (1e-4, 0.3, -20.0):
+        ref = 2.0 * math.atan(y / math.sqrt(y * y + eps * eps))
+        for x in (-1e-300, 0.0, 1e-300):
+            assert K.smooth_atan2(y, x, eps) == pytest.approx(ref, rel=1e-15)
+
+
+@pytest.mark.parametrize("y, x", [(0.3, -40.0), (-2e-3, -77.0), (1.5, 0.02), (-0.8, 60.0)])
+def test_smooth_atan2_complex_step_matches_central_difference(y: float, x: float) -> None:
+    from reduced_model import _kernels as K
+
+    eps = 0.01
+    h = 1e-30
+    dy = K.smooth_atan2(complex(y, h), complex(x, 0.0), eps).imag / h
+    dx = K.smooth_atan2(complex(y, 0.0), complex(x, h), eps).imag / h
+
+    # Richardson-extrapolated central differences of the float kernel (error ~ d^5 g * k^4)
+    def cd(fun, k):
+        return (8 * (fun(k) - fun(-k)) - (fun(2 * k) - fun(-2 * k))) / (12 * k)
+
+    ky = 1e-3 * max(abs(y), eps)
+    kx = 1e-3 * max(abs(x), eps)
+    ref_y = cd(lambda d: K.smooth_atan2(y + d, x, eps), ky)
+    ref_x = cd(lambda d: K.smooth_atan2(y, x + d, eps), kx)
+    assert dy == pytest.approx(ref_y, rel=1e-8)
+    assert dx == pytest.approx(ref_x, rel=1e-8, abs=1e-12 * abs(ref_y))
+
+
+def test_airframe_loads_finite_at_the_c1_newton_trial_state() -> None:
+    from reduced_model import load_parameters
+
+    p = load_parameters(C1_FILE)
+    ac = laws.airframe_constants(p, 0.0)  # as the multibody model binds it (thrust separate)
+    u, v, w, pr, qr, rr = C1_TRIAL_STATE
+    loads = laws.airframe_loads(u, v, w, pr, qr, rr, ac)
+    assert np.all(np.isfinite(loads))
+    # the lateral force in closed form, the fin's sideslip from the closed form of the guard
+    qbar = 0.5 * p.rho * (u * u + v * v + w * w)
+    alpha = _smooth_atan2_ref(w, u, p.eps_b)
+    beta = math.atan(v / math.sqrt(u * u + w * w + p.eps_b**2))
+    beta_r = _smooth_atan2_ref(v - rr * p.l_r + pr * p.z_r, u, p.eps_b)
+    CL = p.C_L0 + p.C_La * alpha
+    CD = p.C_D0 + p.K_ge * CL * CL
+    Pr = -p.k_r * qbar * p.eta_v * p.rudder_area * p.a_v * beta_r
+    Y = qbar * p.S * (-CD * math.sin(beta) + p.C_Yb * beta * math.cos(beta)) + Pr
+    assert loads[1] == pytest.approx(Y, rel=1e-9)
+
+
+def test_c1_multibody_settle_at_77_succeeds() -> None:
+    pytest.importorskip("exudyn")
+    from multibody import simulate
+    from reduced_model import load_parameters
+    from reduced_model.timeseries import RunStatus, TestPoint
+
+    p = load_parameters(C1_FILE)
+    ts = simulate(p, TestPoint(77.0, 77.0, 0.0), 1.0, early_stop=False)
+    assert ts.status is RunStatus.COMPLETED, ts.message
+    # the settled straight run holds the trim speed (the governor's settle tolerance)
+    assert float(ts.metadata["thrust"]) > 0.0
+    assert abs(float(ts.V[0]) - 77.0) < 1e-3 * 77.0
