@@ -58,6 +58,15 @@ from continuation import (
 
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
+_TOL = 1e-10
+"""Both codes: corrector (ours ``newton_tol``, AUTO EPSL = EPSU) and special-point location
+(ours ``locate_tol``, AUTO EPSS)."""
+
+
+def _settings(**kw: Any) -> Settings:
+    return Settings(newton_tol=_TOL, locate_tol=_TOL, **kw)
+
+
 _AUTO_KIND = {
     "FOLD": "LP",
     "HOPF_BIFURCATION": "HB",
@@ -129,6 +138,7 @@ class Side:
     points: list[Point] = field(default_factory=list)
     note: str = ""
     failed: bool = False
+    steps: int = 0  # continuation points computed (branch and curve; AUTO: all calls)
 
 
 # -- ours --------------------------------------------------------------------------------------
@@ -143,6 +153,7 @@ def run_ours(case: Case) -> tuple[Side, list[SpecialPoint]]:
     sps = [sp for sp in br.special_points if sp.kind in ("LP", "HB", "BP")]
     side.points += [Point(sp.kind, sp.p[list(case.free)], sp.x, "branch") for sp in sps]
     notes = [f"branch {len(br)} pts {br.status.name}"]
+    side.steps = len(br)
     if case.curve is not None:
         kind, label, b2 = case.curve
         start = next(sp for sp in sps if sp.label == label)
@@ -154,6 +165,7 @@ def run_ours(case: Case) -> tuple[Side, list[SpecialPoint]]:
             if sp.kind != "EP"
         ]
         notes.append(f"{kind} curve {len(cv)} pts {cv.status.name}")
+        side.steps += len(cv)
     side.wall_time = time.perf_counter() - t0
     side.note = "; ".join(notes)
     return side, sps
@@ -206,14 +218,19 @@ def _symbolic_callbacks(case: Case):
     return func, lambda _icu: auto.AUTO_JACOBIAN
 
 
-def _auto_settings(case: Case, ds: float) -> dict[str, Any]:
+def _auto_settings(case: Case, ds: float, curve: bool = False) -> dict[str, Any]:
+    """AUTO-07p constants. On a curve ILP = 0: folds of the curve with respect to PAR(1) are
+    not special points of either code's comparison (ours does not look for them), and on the
+    Hopf curve of the BT normal form (β1 = 0 all along it) AUTO labels dozens of spurious ones
+    and, with EPSS = 1e-10, stepped past its UZSTOP on one of them (2000 steps instead of 18).
+    CP, BT, ZH and GH are tested under ISP = 1, independently of ILP."""
     from bifpy import auto
 
     lo, hi = case.bounds
     return dict(
         ips=auto.IPS_EQUILIBRIUM, ndim=case.x0.size, npar=len(case.free), nmx=case.auto_nmx,
-        ilp=1, isp=1, jac=1, ds=ds, dsmin=1e-8, dsmax=case.auto_dsmax, rl0=lo, rl1=hi,
-        a0=-1e30, a1=case.auto_a1, epsl=1e-10, epsu=1e-10, epss=1e-8, itnw=8, nwtn=4, itmx=12,
+        ilp=0 if curve else 1, isp=1, jac=1, ds=ds, dsmin=1e-8, dsmax=case.auto_dsmax, rl0=lo,
+        rl1=hi, a0=-1e30, a1=case.auto_a1, epsl=_TOL, epsu=_TOL, epss=_TOL, itnw=8, nwtn=4, itmx=12,
         npr=100000, iads=1,
     )  # fmt: skip
 
@@ -266,6 +283,7 @@ def run_auto(case: Case, ours_lp_hb: list[SpecialPoint], transpile: bool) -> Sid
             res = auto.run(func, stpnt, _auto_settings(case, s * case.auto_ds), icu=[1],
                            jac=make_jac([1]), **kw)  # fmt: skip
             found += _labelled(res, "branch", k, case.x0.size)
+            side.steps += sum(len(b.points) for b in res.branches)
         found = _dedupe(found)
         if case.curve is not None:
             kind, label, b2 = case.curve
@@ -279,9 +297,10 @@ def run_auto(case: Case, ours_lp_hb: list[SpecialPoint], transpile: bool) -> Sid
             stop = {2: [float(b2[0]), float(b2[1])]}
             for s in (1.0, -1.0):
                 res = auto.restart(
-                    func, _auto_settings(case, s * case.auto_ds), start, icu=[1, 2],
+                    func, _auto_settings(case, s * case.auto_ds, curve=True), start, icu=[1, 2],
                     jac=make_jac([1, 2]), uzstop=stop, **kw,
                 )  # fmt: skip
+                side.steps += sum(len(b.points) for b in res.branches)
                 found += [(P, pt) for P, pt in _labelled(res, "curve", k, case.x0.size)
                           if P.kind not in ("LP", "HB", "BP")]  # fmt: skip
             found = _dedupe(found)
@@ -331,6 +350,70 @@ def cusp_residuals(case: Case, P: Point) -> tuple[float, float, float]:
     return float(np.linalg.norm(case.f(x, p))), float(S[-1]), float(abs(w @ Bvv))
 
 
+def _cusp_system(case: Case, b: np.ndarray, c: np.ndarray):
+    """The cusp's defining system ``G(z) = (f(x, p), g(x, p), wᵀB(v, v)/(|w||v|²))`` in
+    ``z = (x, free parameters)``, written here independently of both codes: ``g`` and the null
+    vectors from the bordered matrix ``[[f_x, b], [cᵀ, 0]]`` (``g = 0`` exactly where ``f_x`` is
+    singular; ``b``, ``c`` fixed), ``B(v, v)`` by a Richardson-extrapolated central difference of
+    the (analytic) Jacobian along ``v`` (error O(h⁴))."""
+    n = case.x0.size
+    free = list(case.free)
+
+    def split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = np.array(case.p0, dtype=float)
+        p[free] = z[n:]
+        return z[:n], p
+
+    def G(z: np.ndarray) -> np.ndarray:
+        x, p = split(z)
+        A = np.asarray(case.jac(x, p), dtype=float)
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n], M[:n, n], M[n, :n] = A, b, c
+        e = np.zeros(n + 1)
+        e[n] = 1.0
+        vg = np.linalg.solve(M, e)
+        w = np.linalg.solve(M.T, e)[:n]
+        v = vg[:n]
+        h = 1e-3 * (1.0 + float(np.max(np.abs(x)))) / float(np.linalg.norm(v))
+
+        def dj(k: float) -> np.ndarray:
+            return (np.asarray(case.jac(x + k * v, p)) - np.asarray(case.jac(x - k * v, p))) @ v
+
+        Bvv = (8.0 * dj(h / 2) - dj(h)) / (6.0 * h)  # (4 D(h/2) - D(h)) / 3, D(k) = dj(k)/(2k)
+        cusp = float(w @ Bvv) / (float(np.linalg.norm(w)) * float(np.linalg.norm(v)) ** 2)
+        return np.concatenate([np.asarray(case.f(x, p), dtype=float), [vg[n], cusp]])
+
+    return G, split
+
+
+def refine_cusp(case: Case, P: Point, max_iter: int = 15) -> tuple[Point, int, float]:
+    """Newton on :func:`_cusp_system` from the point ``P`` (either code's CP); returns the
+    refined point, the number of iterations and the last relative correction. The Newton
+    matrix is a central difference of ``G`` (step 1e-6 of each unknown's scale)."""
+    n = case.x0.size
+    p = np.array(case.p0, dtype=float)
+    p[list(case.free)] = P.params
+    U, _, Vt = np.linalg.svd(np.asarray(case.jac(P.x, p), dtype=float))
+    G, _ = _cusp_system(case, U[:, -1], Vt[-1])
+    z = np.concatenate([P.x, P.params]).astype(float)
+    step = math.inf
+    its = 0
+    for its in range(1, max_iter + 1):  # noqa: B007 (its is the count returned)
+        g0 = G(z)
+        J = np.empty((z.size, z.size))
+        for i in range(z.size):
+            hi = 1e-6 * (1.0 + abs(z[i]))
+            e = np.zeros(z.size)
+            e[i] = hi
+            J[:, i] = (G(z + e) - G(z - e)) / (2.0 * hi)
+        dz = np.linalg.solve(J, -g0)
+        z = z + dz
+        step = float(np.max(np.abs(dz))) / (1.0 + float(np.max(np.abs(z))))
+        if step < 1e-13:
+            break
+    return Point(P.kind, z[n:].copy(), z[:n].copy(), P.where), its, step
+
+
 def _fmt(P: Point) -> str:
     return f"{P.kind}@(" + ", ".join(f"{v:.10g}" for v in P.params) + ")"
 
@@ -354,7 +437,7 @@ def small_cases() -> list[Case]:
         return J
 
     cases.append(Case("Bratu N=50", bratu, bratu_j, lambda u, p: np.exp(u)[:, None],
-                      np.zeros(N), np.array([0.0]), (0,), (0.0, 4.0), Settings(ds_max=0.3),
+                      np.zeros(N), np.array([0.0]), (0,), (0.0, 4.0), _settings(ds_max=0.3),
                       direction="forward", auto_dsmax=0.3, state_max=3.0,
                       auto_a1=15.0))  # fmt: skip
 
@@ -372,11 +455,11 @@ def small_cases() -> list[Case]:
 
     b = 8.0 / 3.0
     cases.append(Case("Lorenz origin", lorenz, lorenz_j, lorenz_p, np.zeros(3),
-                      np.array([0.5, b, 10.0]), (0,), (0.0, 2.0), Settings(ds_max=0.5),
+                      np.array([0.5, b, 10.0]), (0,), (0.0, 2.0), _settings(ds_max=0.5),
                       direction="forward", auto_dsmax=0.5))  # fmt: skip
     c = math.sqrt(b * (2.0 - 1.0))
     cases.append(Case("Lorenz C+", lorenz, lorenz_j, lorenz_p, np.array([c, c, 1.0]),
-                      np.array([2.0, b, 10.0]), (0,), (1.5, 30.0), Settings(ds_max=0.5),
+                      np.array([2.0, b, 10.0]), (0,), (1.5, 30.0), _settings(ds_max=0.5),
                       direction="forward", auto_dsmax=0.5))  # fmt: skip
 
     # Brusselator, A = 1: HB at B = 2, Hopf curve B = 1 + A^2 (no codim-2 point)
@@ -394,7 +477,7 @@ def small_cases() -> list[Case]:
         return np.array([[1.0, -x[0]], [0.0, x[0]]])
 
     cases.append(Case("Brusselator", bru, bru_j, bru_p, np.array([1.0, 1.5]),
-                      np.array([1.0, 1.5]), (1, 0), (1.0, 3.0), Settings(ds_max=0.1),
+                      np.array([1.0, 1.5]), (1, 0), (1.0, 3.0), _settings(ds_max=0.1),
                       curve=("HB", "HB1", (0.1, 5.0)), auto_dsmax=0.1))  # fmt: skip
 
     # cusp: two LPs at beta2 = 1, fold curve with CP at (0, 0)
@@ -408,7 +491,7 @@ def small_cases() -> list[Case]:
         return np.array([[1.0, x[0]]])
 
     cases.append(Case("cusp", cusp, cusp_j, cusp_p, np.array([-1.0]), np.array([0.0, 1.0]),
-                      (0, 1), (-1.0, 1.0), Settings(ds_max=0.05),
+                      (0, 1), (-1.0, 1.0), _settings(ds_max=0.05),
                       curve=("LP", "LP1", (-1.0, 2.0)), auto_dsmax=0.05))  # fmt: skip
 
     # Bogdanov-Takens normal form, s = -1: fold and Hopf curves through BT at (0, 0)
@@ -425,7 +508,7 @@ def small_cases() -> list[Case]:
     x_s = (0.5 - math.sqrt(0.25 + 0.4)) / 2.0
     for kind, label in (("LP", "LP1"), ("HB", "HB1")):
         cases.append(Case(f"BT {kind} curve", bt, bt_j, bt_p, np.array([x_s, 0.0]),
-                          np.array([-0.1, -0.5]), (0, 1), (-0.2, 0.2), Settings(ds=0.01,
+                          np.array([-0.1, -0.5]), (0, 1), (-0.2, 0.2), _settings(ds=0.01,
                           ds_max=0.05), curve=(kind, label, (-1.0, 1.0)),
                           auto_dsmax=0.05))  # fmt: skip
     return cases
@@ -440,7 +523,7 @@ def uav_case(name: str, params: Any, V0: float = 77.0) -> Case:
     trim = model.trim_straight()
     vf = model.vector_field(free=("steer_angle", "V0"))
     return Case(name, vf.f, vf.jac, vf.dfdp, np.array(trim.x), np.array([0.0, V0]), (0, 1),
-                (0.0, 0.5), Settings(ds=1e-3, ds_max=0.05, max_steps=4000), direction="forward",
+                (0.0, 0.5), _settings(ds=1e-3, ds_max=0.05, max_steps=4000), direction="forward",
                 curve=("LP", "LP1", (40.0, 90.0)), auto_ds=1e-3, auto_dsmax=0.05,
                 auto_nmx=5000, uav=True)  # fmt: skip
 
@@ -469,9 +552,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         cases = [c for c in cases if any(s.lower() in c.name.lower() for s in args.only)]
 
     header = (f"{'problem':<20} {'ours [s]':>9} {'AUTO cb [s]':>11} {'ratio':>6} "
-              f"{'AUTO tr [s]':>11} {'pts ours/AUTO':>13} {'max diff':>9}")  # fmt: skip
+              f"{'AUTO tr [s]':>11} {'steps ours/AUTO':>15} {'pts ours/AUTO':>13} "
+              f"{'max diff':>9} {'refined':>9}")  # fmt: skip
     rows, details = [], []
-    tot = {"ours": 0.0, "auto": 0.0, "n_ours": 0, "n_auto": 0, "d": 0.0}
+    tot = {"ours": 0.0, "auto": 0.0, "n_ours": 0, "n_auto": 0, "d": 0.0, "d_ref": 0.0,
+           "dp": 0.0, "dx": 0.0}  # fmt: skip
     for case in cases:
         # warm the compiled kernels (f, f_x, f_p) outside the timings
         case.f(case.x0, case.p0), case.jac(case.x0, case.p0), case.dfdp(case.x0, case.p0)
@@ -481,50 +566,77 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.no_transpile:
             tr = run_auto(case, sps, transpile=True)
         pairs, only_o, only_a = match(ours.points, cb.points)
-        dmax = max((d for _, _, d in pairs), default=math.nan)
-        ratio = ours.wall_time / cb.wall_time if cb.wall_time > 0 and not cb.failed else math.nan
-        tr_s = "failed" if tr.failed else f"{tr.wall_time:11.3f}"
-        rows.append(f"{case.name:<20} {ours.wall_time:9.3f} {cb.wall_time:11.3f} {ratio:6.2f} "
-                    f"{tr_s:>11} {len(ours.points):>6}/{len(cb.points):<6} "
-                    f"{dmax:9.2g}")  # fmt: skip
-        details.append(f"{case.name}: ours {ours.note}")
+        details.append(f"{case.name}: ours {ours.note}; AUTO {cb.steps} pts")
         if cb.failed:
             details.append(f"  AUTO callback path failed: {cb.note}")
         if tr.failed and tr.note != "not run":
             details.append(f"  AUTO transpile=True: {tr.note}")
+        dmax = dref = -math.inf
         for P, Q, d in pairs:
             dp = float(np.max(np.abs(Q.params - P.params)))
-            details.append(f"  {_fmt(P)}  AUTO {_fmt(Q)}  diff {d:.2g} (parameters {dp:.2g}, "
-                           f"state {float(np.max(np.abs(Q.x - P.x))):.2g})")  # fmt: skip
+            dx = float(np.max(np.abs(Q.x - P.x)))
+            details.append(f"  {_fmt(P)}  AUTO {_fmt(Q)}  parameters {dp:.2g}, state {dx:.2g}")
+            d_after = d
             if P.kind == "CP":
-                for who, R in (("ours", P), ("AUTO", Q)):
-                    r = cusp_residuals(case, R)
+                # AUTO places a CP at the zero of its own cusp test function, a second
+                # difference of f along the null vector with a fixed step (AUTO-07p's FNCPAE);
+                # both points are checked against the cusp's defining system, and AUTO's is
+                # refined by Newton on that system and compared again.
+                R, its, last = refine_cusp(case, Q)
+                for who, X in (("ours", P), ("AUTO", Q), ("AUTO refined", R)):
+                    r = cusp_residuals(case, X)
                     details.append(f"    cusp defining system at {who}: |f| {r[0]:.2g}, "
                                    f"sigma_min(f_x) {r[1]:.2g}, |w.B(v,v)| {r[2]:.2g}")  # fmt: skip
+                rp = float(np.max(np.abs(R.params - P.params)))
+                rx = float(np.max(np.abs(R.x - P.x)))
+                d_after = max(rp, rx)
+                details.append(f"    AUTO's CP refined ({its} Newton it., last correction "
+                               f"{last:.1g}): to ours parameters {rp:.2g}, "
+                               f"state {rx:.2g}")  # fmt: skip
+            dmax, dref = max(dmax, d), max(dref, d_after)
             if case.uav:
-                tot["dp"] = max(tot.get("dp", 0.0), dp)
+                tot["dp"], tot["dx"] = max(tot["dp"], dp), max(tot["dx"], dx)
         for P in only_o:
             details.append(f"  only ours: {_fmt(P)} ({P.where})")
         for Q in only_a:
             details.append(f"  only AUTO: {_fmt(Q)} ({Q.where})")
+        if not pairs:
+            dmax = dref = math.nan
+        ratio = ours.wall_time / cb.wall_time if cb.wall_time > 0 and not cb.failed else math.nan
+        tr_s = (
+            tr.note if tr.note == "not run" else "failed" if tr.failed else f"{tr.wall_time:11.3f}"
+        )
+        rows.append(f"{case.name:<20} {ours.wall_time:9.3f} {cb.wall_time:11.3f} {ratio:6.2f} "
+                    f"{tr_s:>11} {ours.steps:>7}/{cb.steps:<7} "
+                    f"{len(ours.points):>6}/{len(cb.points):<6} {dmax:9.2g} "
+                    f"{dref:9.2g}")  # fmt: skip
         if case.uav:
             tot["ours"] += ours.wall_time
             tot["auto"] += cb.wall_time
             tot["n_ours"] += len(ours.points)
             tot["n_auto"] += len(cb.points)
-            if pairs:
-                tot["d"] = max(tot["d"], dmax)
-            if only_o or only_a or cb.failed:
-                tot["d"] = math.inf if not pairs else tot["d"]
+            if only_o or only_a or cb.failed or not pairs:
+                tot["d"] = tot["d_ref"] = math.inf  # an unmatched point: no common location
+            else:
+                tot["d"], tot["d_ref"] = max(tot["d"], dmax), max(tot["d_ref"], dref)
     print(header)
     print("-" * len(header))
     print("\n".join(rows))
     print("\nspecial points (free parameters; ours then AUTO's nearest of the same kind):")
     print("\n".join(details))
     ratio = tot["ours"] / tot["auto"] if tot["auto"] > 0 else math.nan
-    print(f"UAV: largest difference in the free parameters alone {tot.get('dp', math.nan):.2g}")
+    print(
+        f"tolerances, both codes: corrector {_TOL:g}, special-point location {_TOL:g}; "
+        f"AUTO's points read back from its text output (about 11 digits)"
+    )
+    print(f"UAV: largest difference in the free parameters {tot['dp']:.2g}, in the state "
+          f"{tot['dx']:.2g}; as AUTO reports them: {tot['d']:.2g}")  # fmt: skip
+    print(
+        f"UAV: after Newton refinement of AUTO's CP on the cusp's defining system: "
+        f"{tot['d_ref']:.2g}"
+    )
     print(f"time ratio ours/AUTO: {ratio:.2f}, special points: {tot['n_ours']} ours / "
-          f"{tot['n_auto']} AUTO, max location difference: {tot['d']:.2g}")  # fmt: skip
+          f"{tot['n_auto']} AUTO, max location difference: {tot['d_ref']:.2g}")  # fmt: skip
     return 0
 
 

@@ -103,3 +103,34 @@ def test_vs_auto_skips_without_gfortran(
     assert vs.main([]) == 0
     out = capsys.readouterr().out.strip().splitlines()
     assert out == [out[0]] and out[0].startswith("skipped:") and "gfortran" in out[0]
+
+
+def test_vs_auto_cusp_refinement_converges_to_the_closed_form() -> None:
+    """The Newton refinement applied to AUTO's CP (no bifpy needed): on a cusp normal form
+    with a slaved second state, f = (p0 + p1 X - X³, X² - 2y), X = x - 1, the cusp point is
+    x = 1, y = 0, p = (0, 0) in closed form."""
+    vs = _load("vs_auto")
+    np = vs.np
+
+    def f(z, p):
+        X = z[0] - 1.0
+        return np.array([p[0] + p[1] * X - X**3, X**2 - 2.0 * z[1]])
+
+    def jac(z, p):
+        X = z[0] - 1.0
+        return np.array([[p[1] - 3.0 * X**2, 0.0], [2.0 * X, -2.0]])
+
+    def dfdp(z, p):
+        return np.array([[1.0, z[0] - 1.0], [0.0, 0.0]])
+
+    case = vs.Case("cusp2", f, jac, dfdp, np.array([1.0, 0.0]), np.array([0.0, 0.0]), (0, 1),
+                   (-1.0, 1.0), vs.Settings())  # fmt: skip
+    # a start off the cusp by 2e-3 in the state and 1e-4 in the parameters (larger than AUTO's
+    # 2e-4 on the UAV model), not on the equilibrium manifold either
+    start = vs.Point("CP", np.array([1e-4, -1e-4]), np.array([1.002, 5e-4]), "curve")
+    R, its, last = vs.refine_cusp(case, start)
+    assert last < 1e-13 and its <= 15
+    np.testing.assert_allclose(R.x, [1.0, 0.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(R.params, [0.0, 0.0], rtol=0, atol=1e-12)
+    # the independent residual check agrees: on the equilibrium, singular, w.B(v, v) = 0
+    assert max(vs.cusp_residuals(case, R)) < 1e-12
