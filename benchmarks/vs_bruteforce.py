@@ -1,138 +1,200 @@
 """The stability map at V0 = 77 m/s from the continuation diagram versus brute-force time runs.
 
-Run: ``.venv/bin/python benchmarks/vs_bruteforce.py [--params FILE] [--n-theta 40] [--n-v 20]``
+Run: ``.venv/bin/python benchmarks/vs_bruteforce.py [--params FILE] [--grid 40x20] [--jobs 2]
+[--reuse] [--summary FILE]``
 
 Both maps cover the same grid of cells (θ_l, V_init): a straight run on the trim at ``V_init``
 (thrust of the trim at V0), the nose wheel stepped to θ_l at ``t_step``. Each cell gets the
-attractor the motion ends on:
+*outcome* of the manoeuvre: the label of the attractor it ends on (a stable segment ``L1``...,
+a stable branch of an extra start ``B2.1``..., a stable cycle family ``cycle HB1``), or how it
+leaves the model's range without reaching one: ``liftoff`` (a tyre off the ground), ``stopped``
+(the speed decays to rest), ``ground-loop`` (the aircraft spins, |β| > 90°, and does not settle),
+``rollover``, ``diverged``. The *final attractor* of a cell is its attractor label, or ``none``
+for every outcome without one. The agreement (last line) is over final attractors, as in
+issue 7; the agreement over outcomes is printed as well.
 
-(a) **Continuation map** (the diagram plus one right-hand-side evaluation per cell). The
-    diagram is :func:`validation.study.steering_study` (the branch of steady turns from the
-    straight trim, its LP/HB points, the cycle family of the steering Hopf point), completed
-    by *extra starts*: Newton solves at a few steering angles of the grid from straight-run
-    trims; every converged equilibrium that is not on a branch already found seeds one more
-    branch (with the default parameters this finds the almost straight "braked" branch at
-    θ_l > 1.3 rad, which is not connected to the main one). The stable objects of the diagram
-    are the stable runs of points of every branch (an equilibrium speed V(θ) each) and the
-    stable orbits of every cycle family (a speed band [V_min, V_max](θ) each).
+(a) **Continuation map.** Timed from scratch: the branch of steady turns from the straight trim
+    (:func:`validation.study.steering_study` without the branch-point and codim-2 tests, which
+    the map does not use), the cycle families of its steering Hopf points (computed by the
+    study only when the branch has one), extra Newton starts at four steering angles × four
+    speeds whose converged equilibria off the branch seed more branches (with the spec
+    parameters this finds the "braked" branch at θ_l > 1.3 rad, not connected to the main one),
+    the tyre loads of every branch point (one batched model call), and per cell the rule below.
 
-    Rule: the speed changes slowly (thrust against drag, time constants of 10²–10³ s) while
-    the lateral motion settles in seconds, so a run travels nearly vertically in the (θ, V)
-    plane and cannot cross a *stable* equilibrium curve there (the paper's claim: the
-    motion never crosses the solution curves). Unstable equilibria do not hold it: it passes
-    them. The motion therefore goes from V_init in the direction of its speed change to the
-    first stable object in that direction, and ends there. The direction: above the fastest
-    equilibrium at that θ the speed falls, below the slowest it rises (the quasi-steady speed
-    change vanishes only at equilibria); between equilibria it is the sign of du/dt at the
-    trimmed straight-run state with the steering applied (one right-hand-side evaluation).
-    When V_init lies inside a stable cycle's speed band, it ends on that cycle. When there is
-    no stable object in that direction the diagram predicts **no attractor** (class
-    ``none``): the motion leaves the diagram (it stops, lifts a wheel, rolls over or
-    diverges - which of these, the diagram cannot say).
+    The rule. The speed mode is slow (thrust against drag: 10²–10³ s) and the lateral motion fast
+    (seconds), so a run moves nearly vertically in the (θ_l, V) plane and does not cross the
+    equilibrium curves there (the paper's claim). At θ_l the diagram gives the equilibrium speeds
+    with their stability: *stable* (no unstable eigenvalue: holds the run), *saddle* (one real
+    unstable eigenvalue, the speed mode: the separatrix between the basins above and below it,
+    which a run cannot cross) and *unstable* (two or more: an oscillatory instability that
+    throws the run off on its way; it does not hold it). Between two neighbouring equilibria the
+    speed changes in one direction: towards a stable one, away from a saddle. So the direction
+    at V_init is down above the fastest equilibrium (drag wins), up towards a stable neighbour
+    or away from a saddle neighbour (the one above is tried first, then the one below), and,
+    with only unstable neighbours, the sign of du/dt at the trimmed straight run at V_init with
+    the steering applied (below the slowest equilibrium with no other information the thrust
+    wins: up). The run then goes from V_init in that direction: a stable cycle whose speed band
+    it enters, or the first stable equilibrium, is its attractor; a saddle blocks it; unstable
+    equilibria are passed. Outcome without an attractor: ``stopped`` going down, ``ground-loop``
+    going up (the turn tightens with speed until it departs laterally before the blocking
+    saddle). A cell whose V_init lies inside a stable cycle's band ends on the cycle.
+    ``liftoff`` replaces the attractor when the attractor itself or an equilibrium passed on the
+    way has a tyre load below the simulator's lift-off load (the steady turn is reached with a
+    wheel in the air).
 
-    Limits of the rule: (i) the tyre loads along the transient are not known from the
-    diagram, so a wheel lift-off during the first seconds after a hard steering step at
-    speed, on the way to an attractor that does exist, is not predicted (such cells are
-    counted separately below); (ii) near a basin boundary (a saddle speed, or where the
-    initial speed change is close to zero) the direction can be wrong; (iii) only the
-    attractors found by the continuation exist for the map; (iv) below the speed floor of
-    the study (0.5 m/s) the diagram is cut, so a stable branch that reaches it predicts
-    ``none`` (the run stops).
+    Limits: the tyre loads of the transient right after the step are not in the diagram; the
+    rule knows only the attractors the continuation found; below the speed floor of the study
+    (0.5 m/s) the diagram is cut; where the three outcomes without an attractor alternate
+    (chaotic spins that come to rest or not) the diagram does not say which one happens.
 
-(b) **Brute-force map**: one reduced-model run per cell (Radau, rtol 1e-8), each until it
-    settles (steady or periodic over ``--window`` s, ``stop_when_settled``) or ``--t-end``,
-    in a process pool over ``--workers`` cores. The runs' stop floor is lowered from the
-    simulator's 0.5 m/s to ``--stop-speed`` (0.02 m/s): at large θ_l a run from high speed
-    brakes hard, dips below 0.5 m/s for a moment and the thrust accelerates it again onto the
-    slow branch (measured: θ_l = 0.77 rad from 37 m/s dips to 0.08 m/s and settles at
-    4.72 m/s on L4); the default floor is a safety stop of the simulator, not an attractor.
-    A settled run is attributed to the stable
-    object of the diagram it ended on (a steady end within 2 % + 0.2 m/s of a stable
-    equilibrium speed at that θ_l, a periodic end whose mean speed lies in a stable cycle's
-    band), otherwise ``steady-other``/``periodic-other``; a run that did not settle is
-    ``transient``; a run that ended by a status (``liftoff``, ``stopped``, ``rollover``,
-    ``diverged``) belongs to the class ``none`` (no attractor) with its status kept, and a
-    solver failure is ``failed``.
+(b) **Brute-force map**: one reduced-model run per cell (Radau, rtol 1e-8), each until it settles
+    (steady or periodic over ``--window`` s, ``stop_when_settled``) or ``--t-end``, in a process
+    pool over ``--jobs`` cores. The stop floor of the runs is lowered from the simulator's
+    0.5 m/s to ``--stop-speed`` (0.02 m/s): at large θ_l a run from high speed can brake hard,
+    dip below 0.5 m/s for a moment and be accelerated again by the thrust onto a slow branch.
+    A steady end is attributed to the stable equilibrium of the diagram at θ_l within
+    2 % + 0.2 m/s of its speed (else ``steady-other``), a periodic end whose mean speed lies in a
+    stable cycle's band to that cycle (else ``periodic-other``); a run that did not settle is
+    ``ground-loop`` when its sideslip passed 90° after the step, else ``transient``; a run ended
+    by the simulator has its status as outcome (``liftoff``, ``stopped``, ``rollover``,
+    ``diverged``; ``failed`` for a solver failure).
 
-Lift-off is a status of the brute-force run, not an attractor. It agrees with a ``none``
-prediction; where the diagram predicts an attractor and the run lifts a wheel on the way,
-the cell disagrees. The agreement is printed over all cells and over the cells without a
-lift-off, and the lift-off cells are counted separately.
+Cache: the runs are stored in ``benchmarks/results/bruteforce_<key>.json`` (key: a hash of the
+parameter file's bytes, V0, the grid and the run settings) with the measured wall time, the
+number of processes and the machine load. ``--reuse`` loads them instead of running (for work on
+the rule); the output then says so and prints the recorded wall time instead of a speed-up
+line. Without ``--reuse`` every run is fresh (and the cache is rewritten).
 
-Printed: both wall times, their ratio, both maps as character grids, the disagreements; last
-line ``speed-up: X, agreement: Y %`` (Y over all cells).
+Printed: both wall times with the load, their ratio, both maps as character grids, the
+disagreements with the run's end; last line ``speed-up: X, agreement: Y %``.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import hashlib
+import json
 import math
 import os
+import platform
 import sys
 import time
 from collections import Counter
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import reduced_model
 from continuation import Problem, continue_equilibria
 from reduced_model import (
+    FULL_STATES,
     REDUCED_STATES,
     AircraftParameters,
     GroundModel,
     SimulationLimits,
-    TestPoint,
+    SteerStep,
     classify,
-    default_parameters,
+    default_parameter_path,
     load_parameters,
-    simulate_test_point,
     state_index,
+    straight_run_initial_state,
 )
+from reduced_model.simulate import simulate
 from validation.study import DEFAULT_BRANCH_SETTINGS, DEFAULT_CYCLE_SETTINGS, steering_study
 
+RESULTS = Path(__file__).resolve().parent / "results"
+"""Where the cached runs and summaries go."""
+
 NONE = "none"
-"""Class of a cell without an attractor (the run ends by a status)."""
-_NONE_STATUSES = frozenset({"liftoff", "stopped", "rollover", "diverged"})
+"""Final attractor of a cell whose outcome has no attractor."""
+NO_ATTRACTOR = frozenset({"liftoff", "stopped", "ground-loop", "rollover", "diverged"})
+"""Outcomes that leave the model's range without an attractor."""
+UNDECIDED = frozenset({"transient", "failed"})
+"""Brute-force outcomes that say nothing about the cell (not settled by t_end; solver failure)."""
+_STATUS_OUTCOMES = frozenset({"liftoff", "stopped", "rollover", "diverged", "ground-loop"})
+LIFTOFF_LOAD = SimulationLimits().liftoff_load
+"""A tyre load below this [N] counts as off the ground (the simulator's threshold)."""
+GROUND_LOOP_BETA = math.pi / 2
+"""|β| beyond this [rad] after the step: the aircraft has spun (a ground loop)."""
+CACHE_VERSION = 1
+
+
+def final_attractor(outcome: str) -> str:
+    """The final attractor of an outcome: its label, or :data:`NONE` without an attractor."""
+    return NONE if outcome in NO_ATTRACTOR else outcome
 
 
 # ---------------------------------------------------------------------------------------------
 # (a) the continuation map
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class StableObject:
-    """A stable object of the diagram: a stable run of branch points or of stable orbits.
+class Curve:
+    """One computed equilibrium branch, cut at the speed floor.
 
-    ``theta`` [rad] in branch order; ``V_lo``/``V_hi`` [m/s] the equilibrium speed (equal) or a
-    cycle's speed band at each point.
+    ``theta`` [rad], ``V`` [m/s], ``n_unstable`` (of the segment each point belongs to: the
+    segment's interior count, robust next to special points), ``label`` (segment label per
+    point), ``P_min`` [N] the smallest tyre load at each point.
     """
 
+    theta: np.ndarray
+    V: np.ndarray
+    n_unstable: np.ndarray
+    label: tuple[str, ...]
+    P_min: np.ndarray
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """An equilibrium at a given θ_l: speed [m/s], unstable count, label, smallest tyre load [N]."""
+
+    V: float
+    n_unstable: int
     label: str
-    kind: str  # "equilibrium" or "cycle"
+    P_min: float
+
+    @property
+    def kind(self) -> str:
+        """``stable``, ``saddle`` (one unstable eigenvalue) or ``unstable``."""
+        return (
+            "stable" if self.n_unstable == 0 else "saddle" if self.n_unstable == 1 else "unstable"
+        )
+
+
+@dataclass(frozen=True)
+class CycleBand:
+    """Stable orbits of one cycle family: θ_l [rad] and speed band [V_lo, V_hi] [m/s]."""
+
+    label: str
     theta: np.ndarray
     V_lo: np.ndarray
     V_hi: np.ndarray
 
     def at(self, theta: float) -> list[tuple[float, float]]:
-        """Speed bands (lo, hi) where the object passes θ_l = ``theta`` (linear interpolation;
-        a fold of a run can give more than one)."""
-        th = self.theta
+        """Speed bands (lo, hi) where the stable orbits pass θ_l = ``theta`` (interpolated)."""
         out = []
-        if th.size == 1:
-            if th[0] == theta:
-                out.append((float(self.V_lo[0]), float(self.V_hi[0])))
-            return out
-        d = th - theta
-        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
-            if d[i] == d[i + 1]:
-                continue
-            a = d[i] / (d[i] - d[i + 1])
+        for i, a in _crossings(self.theta, theta):
             lo = self.V_lo[i] + a * (self.V_lo[i + 1] - self.V_lo[i])
             hi = self.V_hi[i] + a * (self.V_hi[i + 1] - self.V_hi[i])
             out.append((float(lo), float(hi)))
         return out
+
+
+def _crossings(th: np.ndarray, theta: float) -> list[tuple[int, float]]:
+    """(i, a): the polyline th passes ``theta`` at th[i] + a (th[i+1] - th[i]), 0 <= a <= 1."""
+    d = th - theta
+    out = []
+    for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
+        if d[i] == d[i + 1]:
+            continue
+        if d[i + 1] == 0.0 and i + 2 < th.size:
+            continue  # counted once, as the start of the next piece
+        out.append((int(i), float(d[i] / (d[i] - d[i + 1]))))
+    return out
 
 
 def _runs(flags: np.ndarray) -> list[np.ndarray]:
@@ -140,55 +202,85 @@ def _runs(flags: np.ndarray) -> list[np.ndarray]:
     idx = np.flatnonzero(flags)
     if idx.size == 0:
         return []
-    breaks = np.flatnonzero(np.diff(idx) > 1)
-    return np.split(idx, breaks + 1)
-
-
-def _stable_runs(label: str, theta: np.ndarray, V: np.ndarray, stable: np.ndarray):
-    """Stable objects from the consecutive stable points of one branch (labels label.1, ...)."""
-    runs = _runs(np.asarray(stable, dtype=bool))
-    return [
-        StableObject(label if len(runs) == 1 else f"{label}.{k + 1}", "equilibrium",
-                     theta[sel], V[sel], V[sel])
-        for k, sel in enumerate(runs)
-    ]  # fmt: skip
+    return np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
 
 
 @dataclass(frozen=True)
 class Diagram:
-    """The continuation side: stable objects, how they were found and what it cost."""
+    """The continuation side: equilibrium branches, stable cycle bands, description, cost."""
 
-    objects: tuple[StableObject, ...]
+    curves: tuple[Curve, ...]
+    cycles: tuple[CycleBand, ...]
     description: tuple[str, ...]
     wall_time: float
     V_floor: float
-    branches: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
-    """(θ [rad], V [m/s]) of every computed branch (stable and unstable points, cut at the
-    speed floor): where the equilibria are at a given θ."""
 
-    def equilibrium_speeds(self, theta: float) -> list[float]:
-        """Speeds [m/s] of all equilibria of the diagram at θ_l = ``theta``."""
+    def equilibria(self, theta: float) -> list[Crossing]:
+        """All equilibria of the diagram at θ_l = ``theta``, by increasing speed."""
         out = []
-        for th, V in self.branches:
-            d = th - theta
-            for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
-                if d[i] != d[i + 1]:
-                    a = d[i] / (d[i] - d[i + 1])
-                    out.append(float(V[i] + a * (V[i + 1] - V[i])))
-        return out
+        for c in self.curves:
+            for i, a in _crossings(c.theta, theta):
+                j = i if a <= 0.5 else i + 1  # the nearer point gives label and stability
+                V = float(c.V[i] + a * (c.V[i + 1] - c.V[i]))
+                P = float(min(c.P_min[i], c.P_min[i + 1]))
+                out.append(Crossing(V, int(c.n_unstable[j]), c.label[j], P))
+        return sorted(out, key=lambda e: e.V)
+
+    def stable_labels(self) -> list[str]:
+        """Labels of the stable objects, in diagram order."""
+        labs = []
+        for c in self.curves:
+            for lab, n in zip(c.label, c.n_unstable, strict=True):
+                if n == 0 and lab not in labs:
+                    labs.append(lab)
+        return labs + [b.label for b in self.cycles]
 
 
-def _on_branches(theta: float, V: float, branches: Sequence[tuple[np.ndarray, np.ndarray]]):
-    """True when (θ, V) lies on one of the branches (speed within 1e-4 relative)."""
-    for th, Vb in branches:
-        d = th - theta
-        for i in np.flatnonzero(d[:-1] * d[1:] <= 0.0):
-            if d[i] == d[i + 1]:
-                continue
-            a = d[i] / (d[i] - d[i + 1])
-            if abs(Vb[i] + a * (Vb[i + 1] - Vb[i]) - V) <= 1e-4 * max(V, 1.0):
+def _curve(theta, V, counts, special_idx, labels_prefix, P_min, segments=None) -> Curve:
+    """A :class:`Curve` from branch arrays; segments between the special points' indices (the
+    study's segments when given: (start, stop, label, n_unstable))."""
+    k = theta.size
+    if segments is None:
+        cuts = sorted({i + 1 for i in special_idx if 0 < i + 1 < k})
+        bounds = [0, *cuts, k]
+        segments = []
+        for j in range(len(bounds) - 1):
+            a, b = bounds[j], bounds[j + 1]
+            seg = counts[a:b]
+            core = seg[2:-2] if seg.size >= 7 else seg[1:-1] if seg.size >= 3 else seg
+            vals, freq = np.unique(core, return_counts=True)
+            segments.append((a, b, f"{labels_prefix}.{j + 1}", int(vals[np.argmax(freq)])))
+    nu = np.empty(k, dtype=int)
+    lab = [""] * k
+    for a, b, name, n in segments:
+        nu[a:b] = n
+        lab[a:b] = [name] * (b - a)
+    return Curve(theta, V, nu, tuple(lab), P_min)
+
+
+def _min_load(model: GroundModel, X: np.ndarray) -> np.ndarray:
+    """Smallest of the three tyre loads [N] at each state (one batched call; the loads do not
+    depend on the steering angle)."""
+    if X.shape[0] == 0:
+        return np.empty(0)
+    o = model.outputs(X, ("P_n", "P_ml", "P_mr"))
+    return np.minimum(np.minimum(o["P_n"], o["P_ml"]), o["P_mr"])
+
+
+def _on_curves(theta: float, V: float, curves: Sequence[Curve]) -> bool:
+    """True when (θ, V) lies on one of the curves (speed within 1e-4 relative)."""
+    for c in curves:
+        for i, a in _crossings(c.theta, theta):
+            if abs(c.V[i] + a * (c.V[i + 1] - c.V[i]) - V) <= 1e-4 * max(V, 1.0):
                 return True
     return False
+
+
+MAP_BRANCH_SETTINGS = DEFAULT_BRANCH_SETTINGS.replace(
+    detect_branch_points=False, detect_codim2=False
+)
+"""The study's step control without the branch-point test (a bordered determinant at every
+point) and the codim-2 tests: the map needs the stability and the LP/HB points only."""
 
 
 def continuation_diagram(
@@ -198,7 +290,7 @@ def continuation_diagram(
     seed_speeds: Sequence[float],
     cycle_orbits: int = DEFAULT_CYCLE_SETTINGS.max_steps,
 ) -> Diagram:
-    """The study's diagram plus the branches through equilibria found by extra Newton starts.
+    """The diagram the map needs, computed from scratch.
 
     Parameters
     ----------
@@ -214,30 +306,38 @@ def continuation_diagram(
     """
     t0 = time.perf_counter()
     study = steering_study(
-        params, V0=V0, cycle_settings=DEFAULT_CYCLE_SETTINGS.replace(max_steps=cycle_orbits)
+        params,
+        V0=V0,
+        settings=MAP_BRANCH_SETTINGS,
+        cycle_settings=DEFAULT_CYCLE_SETTINGS.replace(max_steps=cycle_orbits),
     )
     desc = [f"{st.name}: {st.status}, {st.wall_time:.2f} s, {st.message}" for st in study.stages]
-    objects: list[StableObject] = []
-    for seg in study.segments:
-        if seg.stable:
-            sl = slice(seg.start, seg.stop)
-            objects.append(
-                StableObject(seg.label, "equilibrium", study.theta[sl], study.V[sl], study.V[sl])
-            )
+    p = params.replace(V0=float(V0)) if params.V0 != V0 else params
+    model = GroundModel(p)
+    segs = [(s.start, s.stop, s.label, s.n_unstable) for s in study.segments]
+    main = _curve(np.asarray(study.theta), np.asarray(study.V), np.asarray(study.n_unstable),
+                  [], "L", _min_load(model, np.asarray(study.x)), segs)  # fmt: skip
+    curves = [main]
+    for s in study.segments:
+        P = main.P_min[s.start : s.stop]
+        desc.append(f"segment {s.label}: {'stable' if s.stable else f'{s.n_unstable} unstable'}, "
+                    f"theta {s.theta_range[0]:.5g}..{s.theta_range[1]:.5g} rad, V "
+                    f"{s.V_range[0]:.4g}..{s.V_range[1]:.4g} m/s, smallest tyre load "
+                    f"{P.min():.4g} N")  # fmt: skip
+    bands = []
     for fam in study.cycles:
         runs = _runs(np.asarray(fam.stable, dtype=bool))
         for k, sel in enumerate(runs):
             tag = f"cycle {fam.hopf_label}" + ("" if len(runs) == 1 else f".{k + 1}")
-            objects.append(StableObject(tag, "cycle", fam.theta[sel], fam.V_min[sel],
-                                        fam.V_max[sel]))  # fmt: skip
-    branches = [(np.asarray(study.theta), np.asarray(study.V))]
+            bands.append(CycleBand(tag, fam.theta[sel], fam.V_min[sel], fam.V_max[sel]))
+            desc.append(f"stable orbits {tag}: theta {fam.theta[sel].min():.6g}.."
+                        f"{fam.theta[sel].max():.6g} rad, V {fam.V_min[sel].min():.4g}.."
+                        f"{fam.V_max[sel].max():.4g} m/s")  # fmt: skip
 
     # extra starts
-    p = params.replace(V0=float(V0)) if params.V0 != V0 else params
-    model = GroundModel(p)
     vf = model.vector_field(free=("steer_angle",))
     bounds = [(-math.inf, math.inf)] * len(REDUCED_STATES)
-    bounds[state_index("u")] = (0.5 * study.V_floor, math.inf)
+    bounds[state_index("u")] = (0.1 * study.V_floor, math.inf)
     n_extra = 0
     for th in seed_thetas:
         for Vs in seed_speeds:
@@ -245,55 +345,96 @@ def continuation_diagram(
             if not eq.converged:
                 continue
             V_eq = float(math.hypot(eq.x[0], eq.x[1]))
-            if V_eq < study.V_floor or _on_branches(float(th), V_eq, branches):
+            if V_eq < study.V_floor or _on_curves(float(th), V_eq, curves):
                 continue
             prob = Problem(vf.f, eq.x, np.array([float(th)]), jac=vf.jac, dfdp=vf.dfdp,
                            names=vf.names)  # fmt: skip
             br = continue_equilibria(
-                prob, 0, (0.0, math.pi / 2), DEFAULT_BRANCH_SETTINGS, state_bounds=bounds
+                prob, 0, (0.0, math.pi / 2), MAP_BRANCH_SETTINGS, state_bounds=bounds
             )
             n_extra += 1
             X = np.asarray(br.x)
             Vb = np.hypot(X[:, 0], X[:, 1])
-            keep = Vb >= study.V_floor
-            thb = np.asarray(br.param_values)
             tag = f"B{n_extra + 1}"
-            objects += _stable_runs(tag, thb[keep], Vb[keep], np.asarray(br.stable)[keep])
-            branches.append((thb, Vb))
-            sps = ", ".join(
-                f"{sp.kind} at theta {sp.p[0]:.6g}" for sp in br.special_points if sp.kind != "EP"
-            )
+            sp_idx = [sp.index for sp in br.special_points if sp.kind in ("LP", "HB")]
+            # points below the floor get θ = NaN: no crossing is found through them
+            thb = np.where(Vb >= study.V_floor, np.asarray(br.param_values, dtype=float), np.nan)
+            c = _curve(thb, Vb, np.asarray(br.n_unstable), sp_idx, tag, _min_load(model, X))
+            curves.append(c)
+            sps = ", ".join(f"{sp.kind} at theta {sp.p[0]:.6g}" for sp in br.special_points
+                            if sp.kind in ("LP", "HB"))  # fmt: skip
             desc.append(
                 f"extra branch {tag} from Newton at theta {th:.4g} rad (guess: straight trim at "
                 f"{Vs:.3g} m/s), V = {V_eq:.4g} m/s: {len(br)} points, {br.status.name}; {sps}"
             )
-    cut = tuple((th[V >= study.V_floor], V[V >= study.V_floor]) for th, V in branches)
-    return Diagram(tuple(objects), tuple(desc), time.perf_counter() - t0, study.V_floor, cut)
+    return Diagram(tuple(curves), tuple(bands), tuple(desc), time.perf_counter() - t0,
+                   study.V_floor)  # fmt: skip
 
 
-def predict(diagram: Diagram, theta: float, V_init: float, direction: float) -> str:
-    """The continuation map's class of one cell (the rule of the module docstring).
+def direction(eqs: Sequence[Crossing], V_init: float, du_dt: Callable[[], float]) -> float:
+    """Sign of the speed change at ``V_init`` (+1 up, -1 down) from the equilibria at this θ.
 
-    ``direction`` is the initial speed change du/dt [m/s²]; its sign is used only when
-    ``V_init`` lies between equilibria of the diagram at this θ. Above the fastest equilibrium
-    the speed must fall and below the slowest it must rise (the quasi-steady speed change is
-    continuous in V and vanishes only at equilibria; far above, drag exceeds the thrust; far
-    below, the thrust wins), whatever the first instant after the step says.
+    Above the fastest: down. Otherwise towards a stable neighbour and away from a saddle one
+    (above first, then below). With only unstable neighbours: ``du_dt()`` (the initial speed
+    change), except below the slowest equilibrium, where the thrust wins (up).
     """
-    bands = [(lo, hi, o.label) for o in diagram.objects for lo, hi in o.at(theta)]
-    inside = [b for b in bands if b[0] <= V_init <= b[1] and b[0] < b[1]]
-    if inside:
-        return inside[0][2]
-    speeds = diagram.equilibrium_speeds(theta)
-    if speeds and V_init > max(speeds):
-        direction = -1.0
-    elif speeds and V_init < min(speeds):
-        direction = 1.0
-    if direction < 0.0:
-        below = [b for b in bands if b[1] <= V_init]
-        return max(below)[2] if below else NONE
-    above = [b for b in bands if b[0] >= V_init]
-    return min(above)[2] if above else NONE
+    above = [e for e in eqs if e.V > V_init]
+    below = [e for e in eqs if e.V <= V_init]
+    if eqs and not above:
+        return -1.0
+    for e, towards in ((above[0] if above else None, 1.0), (below[-1] if below else None, -1.0)):
+        if e is None:
+            continue
+        if e.kind == "stable":
+            return towards
+        if e.kind == "saddle":
+            return -towards
+    if eqs and not below:
+        return 1.0
+    return 1.0 if du_dt() >= 0.0 else -1.0
+
+
+def predict(
+    diagram: Diagram, theta: float, V_init: float, du_dt: Callable[[], float]
+) -> tuple[str, str]:
+    """The continuation map's outcome of one cell and the reason (the rule of the docstring).
+
+    ``du_dt()`` gives the initial speed change [m/s²]; it is called only when the equilibria
+    at this θ do not fix the direction.
+    """
+    bands = [(lo, hi, b.label) for b in diagram.cycles for lo, hi in b.at(theta) if lo < hi]
+    for lo, hi, lab in bands:
+        if lo <= V_init <= hi:
+            return lab, "inside the stable cycle's speed band"
+    eqs = diagram.equilibria(theta)
+    sgn = direction(eqs, V_init, du_dt)
+    # objects met on the way, in order: equilibria and cycle bands (entered at their near edge)
+    if sgn > 0:
+        seq = [(e.V, e) for e in eqs if e.V > V_init] + [(lo, lab) for lo, _, lab in bands
+                                                         if lo > V_init]  # fmt: skip
+        seq.sort(key=lambda s: s[0])
+    else:
+        seq = [(e.V, e) for e in eqs if e.V <= V_init] + [(hi, lab) for _, hi, lab in bands
+                                                          if hi < V_init]  # fmt: skip
+        seq.sort(key=lambda s: -s[0])
+    way = "up" if sgn > 0 else "down"
+    low_load = None
+    for _, obj in seq:
+        if isinstance(obj, str):
+            return (obj, f"{way} to the stable cycle band") if low_load is None else low_load
+        if obj.P_min < LIFTOFF_LOAD and low_load is None:
+            low_load = ("liftoff", f"{way}: {obj.label} at {obj.V:.3g} m/s has a tyre load "
+                                   f"{obj.P_min:.3g} N")  # fmt: skip
+        if obj.kind == "stable":
+            return (obj.label, f"{way} to {obj.label} at {obj.V:.4g} m/s") if low_load is None \
+                else low_load  # fmt: skip
+        if obj.kind == "saddle":
+            return "ground-loop" if sgn > 0 else "stopped", \
+                f"{way}: blocked by the saddle {obj.label} at {obj.V:.4g} m/s"  # fmt: skip
+    if low_load is not None:
+        return low_load
+    return ("ground-loop", "up: no stable object above") if sgn > 0 else \
+        ("stopped", "down: no stable object above the floor")  # fmt: skip
 
 
 def initial_speed_change(model: GroundModel, theta: float, V_init: float) -> float:
@@ -301,50 +442,189 @@ def initial_speed_change(model: GroundModel, theta: float, V_init: float) -> flo
     return float(model.rhs(model.trim_straight(V_init).x, steer_angle=theta)[0])
 
 
+def continuation_map(
+    params: AircraftParameters,
+    V0: float,
+    thetas: np.ndarray,
+    V_inits: np.ndarray,
+    cycle_orbits: int = DEFAULT_CYCLE_SETTINGS.max_steps,
+) -> tuple[Diagram, dict[tuple[int, int], tuple[str, str]], int]:
+    """The diagram and the predicted (outcome, reason) of every cell; also the number of
+    right-hand-side evaluations the rule needed."""
+    seeds_th = np.unique(np.geomspace(thetas[0], thetas[-1], min(4, thetas.size)))
+    seeds_V = np.linspace(V_inits[0], V_inits[-1], min(4, V_inits.size))
+    diagram = continuation_diagram(params, V0, seeds_th, seeds_V, cycle_orbits)
+    model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
+    n_rhs = 0
+
+    def du_dt_of(th: float, V: float) -> Callable[[], float]:
+        def f() -> float:
+            nonlocal n_rhs
+            n_rhs += 1
+            return initial_speed_change(model, th, V)
+
+        return f
+
+    cells = {
+        (i, j): predict(diagram, float(thetas[i]), float(V_inits[j]),
+                        du_dt_of(float(thetas[i]), float(V_inits[j])))
+        for i in range(thetas.size) for j in range(V_inits.size)
+    }  # fmt: skip
+    return diagram, cells, n_rhs
+
+
 # ---------------------------------------------------------------------------------------------
 # (b) the brute-force map
 # ---------------------------------------------------------------------------------------------
+PIECE = 100.0
+"""Length [s] of the pieces a run is integrated in; between pieces it is checked for a ground
+loop. Longer than the settle window, so the settled test sees a full window in every piece."""
+
+
+def _state_at_end(ts: Any) -> np.ndarray:
+    """The full 15-state vector at the last sample of a run (to continue it)."""
+    names = {"Z_g": "Z", "X_g": "X", "Y_g": "Y"}
+    return np.array([ts.final(names.get(n, n)) for n in FULL_STATES])
+
+
 def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     """One time run (process-pool worker): plain data of how it ended.
 
-    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed)``.
+    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed)``. The run is
+    integrated in pieces of :data:`PIECE` seconds, each continued from the last state of the one
+    before; it ends when the simulator ends a piece (settled, or a failure status), at
+    ``t_end``, or with the status ``ground-loop`` after a piece in which |β| exceeded
+    :data:`GROUND_LOOP_BETA` (the aircraft spun: like a lift-off, the motion has left the
+    taxiing regime the map is about).
     """
     params, V0, theta, V_init, t_end, window, t_step, stop_speed = job
-    ts = simulate_test_point(
-        params,
-        TestPoint(V0=V0, V_init=V_init, steer_angle=theta, t_step=t_step),
-        t_end=t_end,
-        sample_period=0.1,
-        stop_when_settled=True,
-        settle_window=window,
-        limits=SimulationLimits(stop_speed=stop_speed),
-    )
-    out = {"status": ts.status.label, "t_final": float(ts.t[-1]), "V_final": float(ts.final("V"))}
-    if ts.success:
-        oc = classify(ts, window=min(window, max(ts.duration - t_step, 1e-3)))
+    t0 = time.perf_counter()
+    model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
+    x = straight_run_initial_state(model, V_init)
+    steer = SteerStep(theta, t_step)
+    limits = SimulationLimits(stop_speed=stop_speed)
+    t_a, beta_max, V_min, status = 0.0, 0.0, math.inf, None
+    while True:
+        t_b = min(t_a + PIECE, t_end)
+        ts = simulate(model, x, t_b, steer, t_start=t_a, sample_period=0.1, limits=limits,
+                      stop_when_settled=True, settle_window=window)  # fmt: skip
+        after = ts.t >= t_step
+        if after.any():
+            beta_max = max(beta_max, float(np.abs(ts.channel("beta")[after]).max()))
+            V_min = min(V_min, float(ts.channel("V")[after].min()))
+        if not ts.success or ts.metadata.get("stopped_settled") or ts.t[-1] >= t_end:
+            break
+        if beta_max > GROUND_LOOP_BETA:
+            status = "ground-loop"
+            break
+        t_a, x = float(ts.t[-1]), _state_at_end(ts)
+    out = {
+        "theta": float(theta),
+        "V_init": float(V_init),
+        "status": status or ts.status.label,
+        "t_final": float(ts.t[-1]),
+        "V_final": float(ts.final("V")),
+        "beta_max": beta_max,
+        "V_min": V_min,
+    }
+    if status is not None:
+        msg = f"|beta| reached {beta_max:.3g} rad by t = {ts.t[-1]:.4g} s"
+        out.update(kind="transient", V_mean=math.nan, message=msg)
+    elif ts.success:
+        oc = classify(ts, window=min(window, max(ts.t[-1] - max(t_a, t_step), 1e-3)))
         out.update(kind=str(oc.kind), V_mean=float(oc.mean.get("V", math.nan)),
                    message=oc.message)  # fmt: skip
     else:
         out.update(kind="failed", V_mean=math.nan, message=ts.message)
-    out["wall_time"] = float(ts.work.get("wall_time", math.nan))
+    out["wall_time"] = time.perf_counter() - t0
     return out
 
 
-def brute_class(diagram: Diagram, theta: float, run: dict) -> str:
-    """The brute-force map's class of one run (see the module docstring)."""
+def brute_outcome(diagram: Diagram, run: dict[str, Any]) -> str:
+    """The brute-force map's outcome of one run (see the module docstring)."""
+    if run["status"] == "stopped" and run.get("beta_max", 0.0) > GROUND_LOOP_BETA:
+        return "ground-loop"  # it spun, then came to rest
     if run["status"] != "completed":
-        return NONE if run["status"] in _NONE_STATUSES else "failed"
-    bands = [(lo, hi, o.label, o.kind) for o in diagram.objects for lo, hi in o.at(theta)]
+        return run["status"] if run["status"] in _STATUS_OUTCOMES else "failed"
+    theta = run["theta"]
     if run["kind"] == "steady":
         V = run["V_final"]
-        near = [(abs(lo - V), lab) for lo, _, lab, k in bands if k == "equilibrium"]
+        near = [(abs(e.V - V), e.label) for e in diagram.equilibria(theta) if e.kind == "stable"]
         near = [n for n in near if n[0] <= 0.02 * V + 0.2]
         return min(near)[1] if near else "steady-other"
     if run["kind"] == "periodic":
         V = run["V_mean"]
-        cyc = [lab for lo, hi, lab, k in bands if k == "cycle" and lo - 0.2 <= V <= hi + 0.2]
-        return cyc[0] if cyc else "periodic-other"
-    return "transient"
+        for b in diagram.cycles:
+            if any(lo - 0.2 <= V <= hi + 0.2 for lo, hi in b.at(theta)):
+                return b.label
+        return "periodic-other"
+    return "ground-loop" if run.get("beta_max", 0.0) > GROUND_LOOP_BETA else "transient"
+
+
+# ---------------------------------------------------------------------------------------------
+# cache
+# ---------------------------------------------------------------------------------------------
+def _model_source_hash() -> str:
+    """Hash of the reduced model's source files (recorded with the runs, checked on reuse)."""
+    h = hashlib.sha256()
+    root = Path(reduced_model.__file__).parent
+    for f in sorted(root.glob("*.py")) + sorted(root.glob("*.toml")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_key(param_bytes: bytes, V0: float, thetas, V_inits, settings: dict[str, float]) -> str:
+    """Key of a set of runs: the parameter file's bytes, V0, the grid and the run settings."""
+    h = hashlib.sha256(param_bytes)
+    h.update(json.dumps({"V0": V0, "thetas": [float(t) for t in thetas],
+                         "V_inits": [float(v) for v in V_inits], **settings,
+                         "version": CACHE_VERSION}, sort_keys=True).encode())  # fmt: skip
+    return h.hexdigest()[:16]
+
+
+def _load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def brute_force(
+    params: AircraftParameters,
+    V0: float,
+    thetas: np.ndarray,
+    V_inits: np.ndarray,
+    settings: dict[str, float],
+    jobs: int,
+    progress: bool,
+    checkpoint: Callable[[dict[tuple[int, int], dict[str, Any]], float], None] | None = None,
+) -> tuple[dict[tuple[int, int], dict[str, Any]], float]:
+    """All runs of the grid in a process pool; the runs by cell and the wall time [s].
+
+    The cells are submitted in a fixed shuffled order, so that a run stopped part-way has done a
+    sample of the whole grid (and the pool is not held up by one expensive region at the end);
+    ``checkpoint(runs_so_far, elapsed)`` is called after every 10th finished run.
+    """
+    cells = [(i, j) for i in range(thetas.size) for j in range(V_inits.size)]
+    order = np.random.default_rng(20261215).permutation(len(cells))
+    runs: dict[tuple[int, int], dict[str, Any]] = {}
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = {}
+        for k in order:
+            i, j = cells[k]
+            job = (params, V0, float(thetas[i]), float(V_inits[j]), settings["t_end"],
+                   settings["window"], settings["t_step"], settings["stop_speed"])  # fmt: skip
+            futures[pool.submit(run_cell, job)] = (i, j)
+        for n, fut in enumerate(as_completed(futures), start=1):
+            r = runs[futures[fut]] = fut.result()
+            if progress:
+                print(f"  run {n}/{len(cells)} theta {r['theta']:.4g} V_init "
+                      f"{r['V_init']:.4g}: {r['status']} {r['kind']} t {r['t_final']:.5g} "
+                      f"V {r['V_final']:.5g} |beta|max {r['beta_max']:.3g} "
+                      f"({r['wall_time']:.1f} s; {time.perf_counter() - t0:.0f} s, {_load()})",
+                      file=sys.stderr, flush=True)  # fmt: skip
+            if checkpoint is not None and n % 10 == 0 and n < len(cells):
+                checkpoint(runs, time.perf_counter() - t0)
+    return runs, time.perf_counter() - t0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -357,113 +637,211 @@ def _grid_text(thetas, V_inits, classes: dict[tuple[int, int], str], legend: dic
     return lines
 
 
+def _parse_grid(text: str) -> tuple[int, int]:
+    try:
+        a, b = (int(s) for s in text.lower().split("x"))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--grid must be N_THETAxN_V, got {text!r}") from exc
+    if a < 1 or b < 1:
+        raise argparse.ArgumentTypeError(f"--grid sizes must be >= 1, got {text!r}")
+    return a, b
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--params", default=None, help="parameter TOML file (default: shipped set)")
+    ap.add_argument("--params", default=None,
+                    help="parameter TOML file (default: the shipped default set)")  # fmt: skip
     ap.add_argument("--v0", type=float, default=77.0, help="thrust-trim speed V0 [m/s]")
-    ap.add_argument("--n-theta", type=int, default=40)
-    ap.add_argument("--n-v", type=int, default=20)
+    ap.add_argument("--grid", type=_parse_grid, default=(40, 20),
+                    help="N_THETAxN_V cells (default 40x20)")  # fmt: skip
     ap.add_argument("--theta-min", type=float, default=1e-3, help="[rad]")
     ap.add_argument("--theta-max", type=float, default=1.5, help="[rad]")
     ap.add_argument("--v-min", type=float, default=5.0, help="[m/s]")
     ap.add_argument("--v-max", type=float, default=85.0, help="[m/s]")
     ap.add_argument("--t-end", type=float, default=3000.0, help="longest run [s]")
-    ap.add_argument("--stop-speed", type=float, default=0.02,
+    ap.add_argument("--stop-speed", type=float, default=0.05,
                     help="a run ends as 'stopped' below this speed [m/s]")  # fmt: skip
     ap.add_argument("--window", type=float, default=60.0, help="settle window [s]")
     ap.add_argument("--t-step", type=float, default=1.0, help="time of the steering step [s]")
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="processes of the brute-force pool")  # fmt: skip
     ap.add_argument("--orbits", type=int, default=DEFAULT_CYCLE_SETTINGS.max_steps,
                     help="maximum orbits per cycle family")  # fmt: skip
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="load the brute-force runs from the cache instead of running them",
+    )
+    ap.add_argument("--cache-dir", type=Path, default=RESULTS)
+    ap.add_argument("--no-cache", action="store_true", help="do not write the cache")
+    ap.add_argument("--summary", type=Path, default=None, help="write a JSON summary here")
     ap.add_argument("--progress", action="store_true", help="one line per run on stderr")
     args = ap.parse_args(argv)
-    if args.n_theta < 1 or args.n_v < 1 or not 0 < args.theta_min <= args.theta_max <= math.pi / 2:
-        ap.error("need n-theta, n-v >= 1 and 0 < theta-min <= theta-max <= pi/2")
-    params = default_parameters() if args.params is None else load_parameters(args.params)
+    n_theta, n_v = args.grid
+    if not 0 < args.theta_min <= args.theta_max <= math.pi / 2:
+        ap.error("need 0 < theta-min <= theta-max <= pi/2")
+    if args.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {args.jobs}")
+    param_path = Path(args.params) if args.params else default_parameter_path()
+    params = load_parameters(param_path)
     V0 = float(args.v0)
-    thetas = np.geomspace(args.theta_min, args.theta_max, args.n_theta)
-    V_inits = np.linspace(args.v_min, args.v_max, args.n_v)
-    cells = [(i, j) for i in range(thetas.size) for j in range(V_inits.size)]
-    print(f"stability map at V0 = {V0:g} m/s: {thetas.size} steering angles x {V_inits.size} "
-          f"initial speeds = {len(cells)} cells; parameters: "
-          f"{args.params or 'shipped default'}")  # fmt: skip
+    thetas = np.geomspace(args.theta_min, args.theta_max, n_theta)
+    V_inits = np.linspace(args.v_min, args.v_max, n_v)
+    cells = [(i, j) for i in range(n_theta) for j in range(n_v)]
+    settings = {"t_end": args.t_end, "window": args.window, "t_step": args.t_step,
+                "stop_speed": args.stop_speed}  # fmt: skip
+    key = cache_key(param_path.read_bytes(), V0, thetas, V_inits, settings)
+    cache = args.cache_dir / f"bruteforce_{key}.json"
+    src = _model_source_hash()
+    print(f"stability map at V0 = {V0:g} m/s: {n_theta} steering angles x {n_v} initial speeds "
+          f"= {len(cells)} cells; parameters: {param_path}")  # fmt: skip
+    print(f"machine: {platform.node()}, {os.cpu_count()} cores, {_load()}, "
+          f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC")  # fmt: skip
 
     # warm the compiled kernels outside both timings (each pool worker loads them itself)
     GroundModel(params.replace(V0=V0)).trim_straight()
 
     # (a) continuation
+    load_a0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    seeds_th = np.unique(np.geomspace(args.theta_min, args.theta_max, 4))
-    seeds_V = np.linspace(args.v_min, args.v_max, 4)
-    diagram = continuation_diagram(params, V0, seeds_th, seeds_V, args.orbits)
-    model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
-    cont = {
-        (i, j): predict(diagram, thetas[i], V_inits[j],
-                        initial_speed_change(model, thetas[i], V_inits[j]))
-        for i, j in cells
-    }  # fmt: skip
+    diagram, cont_r, n_rhs = continuation_map(params, V0, thetas, V_inits, args.orbits)
     t_cont = time.perf_counter() - t0
-    print(f"\n(a) continuation map: {t_cont:.2f} s")
+    load_a = (load_a0, os.getloadavg()[0])
+    cont = {c: v[0] for c, v in cont_r.items()}
+    print(f"\n(a) continuation map: {t_cont:.2f} s (diagram {diagram.wall_time:.2f} s, rule "
+          f"{t_cont - diagram.wall_time:.2f} s with {n_rhs} right-hand-side evaluations; "
+          f"load average {load_a[0]:.2f} -> {load_a[1]:.2f})")  # fmt: skip
     for line in diagram.description:
         print(f"  {line}")
-    for o in diagram.objects:
-        print(f"  stable {o.kind} {o.label}: theta {o.theta.min():.5g}..{o.theta.max():.5g} rad, "
-              f"V {o.V_lo.min():.4g}..{o.V_hi.max():.4g} m/s")  # fmt: skip
 
     # (b) brute force
-    jobs = [(params, V0, float(thetas[i]), float(V_inits[j]), args.t_end, args.window,
-             args.t_step, args.stop_speed) for i, j in cells]  # fmt: skip
-    t0 = time.perf_counter()
-    runs = {}
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
-        for k, (c, r) in enumerate(zip(cells, pool.map(run_cell, jobs, chunksize=1), strict=True)):
-            runs[c] = r
-            if args.progress:
-                print(f"  run {k + 1}/{len(cells)} theta {thetas[c[0]]:.4g} V_init "
-                      f"{V_inits[c[1]]:.4g}: {r['status']} {r['kind']} t {r['t_final']:.5g} "
-                      f"V {r['V_final']:.5g} ({time.perf_counter() - t0:.0f} s)",
-                      file=sys.stderr, flush=True)  # fmt: skip
-    t_brute = time.perf_counter() - t0
-    brute = {c: brute_class(diagram, thetas[c[0]], r) for c, r in runs.items()}
-    statuses = Counter(r["status"] if r["status"] != "completed" else r["kind"]
-                       for r in runs.values())  # fmt: skip
-    print(f"\n(b) brute-force map: {t_brute:.2f} s ({len(cells)} runs on {args.workers} "
-          f"processes; t_end {args.t_end:g} s, settle window {args.window:g} s, stop speed "
-          f"{args.stop_speed:g} m/s); run ends: "
-          + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())))  # fmt: skip
+    def cache_data(runs_done: dict, wall: float, load: Sequence[float]) -> dict[str, Any]:
+        return {"version": CACHE_VERSION, "key": key, "params": str(param_path),
+                "model_source": src, "V0": V0, "thetas": thetas.tolist(),
+                "V_inits": V_inits.tolist(), "settings": settings, "jobs": args.jobs,
+                "wall_time": wall, "load": list(load), "host": platform.node(),
+                "date": f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC",
+                "n_cells": len(cells), "complete": len(runs_done) == len(cells),
+                "runs": [{"i": i, "j": j, **runs_done[i, j]} for i, j in cells
+                         if (i, j) in runs_done]}  # fmt: skip
 
-    # maps and agreement
+    partial = cache.with_suffix(".partial.json")
+    reused = None
+    if args.reuse:
+        for f in (cache, partial):
+            if f.exists():
+                reused, cache = json.loads(f.read_text()), f
+                break
+        else:
+            print(f"\n--reuse: no cache {cache.name}; running the grid")
+    if reused is not None:
+        runs = {(r["i"], r["j"]): r for r in reused["runs"]}
+        t_brute = float(reused["wall_time"])
+        load_b = tuple(reused["load"])
+        note = (f"REUSED from {cache.name} (measured {reused['date']} on {reused['jobs']} "
+                f"processes, load average {load_b[0]:.2f} -> {load_b[1]:.2f})")  # fmt: skip
+        if not reused.get("complete", True):
+            note += f"; PARTIAL: {len(runs)} of {len(cells)} cells (a run stopped part-way)"
+        if reused.get("model_source") != src:
+            note += "; WARNING: the reduced model's source changed since"
+    else:
+        load_b0 = os.getloadavg()[0]
+
+        def checkpoint(done: dict, wall: float) -> None:
+            if not args.no_cache:
+                partial.write_text(
+                    json.dumps(cache_data(done, wall, (load_b0, os.getloadavg()[0])))
+                )
+
+        if not args.no_cache:
+            args.cache_dir.mkdir(parents=True, exist_ok=True)
+        runs, t_brute = brute_force(params, V0, thetas, V_inits, settings, args.jobs,
+                                    args.progress, checkpoint)  # fmt: skip
+        load_b = (load_b0, os.getloadavg()[0])
+        note = (f"{len(cells)} fresh runs on {args.jobs} processes, load average "
+                f"{load_b[0]:.2f} -> {load_b[1]:.2f}")  # fmt: skip
+        if not args.no_cache:
+            cache.write_text(json.dumps(cache_data(runs, t_brute, load_b)))
+            partial.unlink(missing_ok=True)
+    done = [c for c in cells if c in runs]
+    brute = {c: brute_outcome(diagram, runs[c]) for c in done}
+    ends = Counter(r["status"] if r["status"] != "completed" else r["kind"]
+                   for r in runs.values())  # fmt: skip
+    print(f"\n(b) brute-force map: {t_brute:.2f} s ({note}; t_end {args.t_end:g} s, settle "
+          f"window {args.window:g} s, stop speed {args.stop_speed:g} m/s); run ends: "
+          + ", ".join(f"{k} {v}" for k, v in sorted(ends.items())))  # fmt: skip
+    sims = sorted(r["t_final"] for r in runs.values())
+    walls = sorted(r["wall_time"] for r in runs.values())
+    print(f"  simulated time per run: median {sims[len(sims) // 2]:.0f} s, max {sims[-1]:.0f} s; "
+          f"wall time per run: median {walls[len(walls) // 2]:.1f} s, max {walls[-1]:.1f} s, "
+          f"sum {sum(walls):.0f} s; cache {cache}")  # fmt: skip
+
+    # maps and agreement (over the cells with a run: all of them unless a partial cache is reused)
     labels = sorted(set(cont.values()) | set(brute.values()))
-    symbols = iter("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz")
-    legend = {lab: ("." if lab == NONE else next(symbols)) for lab in labels}
+    symbols = iter("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789")
+    fixed = {"stopped": ".", "liftoff": "^", "ground-loop": "@", "transient": "?",
+             "rollover": "r", "diverged": "d", "failed": "!", "(not run)": " "}  # fmt: skip
+    legend = {lab: fixed.get(lab) or next(symbols) for lab in labels}
     print("\nlegend: " + ", ".join(f"{s} = {lab}" for lab, s in legend.items()))
-    print("continuation map:")
+    print("continuation map (outcomes):")
     print("\n".join(_grid_text(thetas, V_inits, cont, legend)))
-    print("brute-force map:")
-    print("\n".join(_grid_text(thetas, V_inits, brute, legend)))
+    print("brute-force map (outcomes):")
+    legend["(not run)"] = " "
+    shown = {c: brute.get(c, "(not run)") for c in cells}
+    print("\n".join(_grid_text(thetas, V_inits, shown, legend)))
 
-    agree = {c: cont[c] == brute[c] for c in cells}
-    lift = [c for c in cells if runs[c]["status"] == "liftoff"]
-    lift_ok = sum(agree[c] for c in lift)
-    rest = [c for c in cells if runs[c]["status"] != "liftoff"]
-    pct_all = 100.0 * sum(agree.values()) / len(cells)
-    pct_rest = 100.0 * sum(agree[c] for c in rest) / len(rest) if rest else math.nan
-    bad = [c for c in cells if not agree[c]]
-    print(f"\ndisagreements ({len(bad)}):")
+    fa = {c: final_attractor(cont[c]) == final_attractor(brute[c]) for c in done}
+    fo = {c: cont[c] == brute[c] for c in done}
+    pct = 100.0 * sum(fa.values()) / len(done)
+    pct_out = 100.0 * sum(fo.values()) / len(done)
+    bad = [c for c in done if not fa[c]]
+    print(f"\ndisagreements on the final attractor ({len(bad)}):")
     for i, j in bad:
         r = runs[i, j]
         print(f"  theta {thetas[i]:.5g} rad, V_init {V_inits[j]:.4g} m/s: continuation "
-              f"{cont[i, j]}, time run {brute[i, j]} ({r['status']}, t = {r['t_final']:.4g} s, "
-              f"V = {r['V_final']:.4g} m/s: {r['message'][:80]})")  # fmt: skip
-    print(f"\nlift-off cells: {len(lift)} of {len(cells)}; the diagram predicts 'none' (no "
-          f"attractor) for {lift_ok} of them, an attractor reached through a transient "
-          f"lift-off for {len(lift) - lift_ok}")  # fmt: skip
-    print(f"agreement over all cells: {pct_all:.1f} %; over the {len(rest)} cells without a "
-          f"lift-off: {pct_rest:.1f} %")  # fmt: skip
+              f"{cont[i, j]} ({cont_r[i, j][1]}); time run {brute[i, j]} ({r['status']} "
+              f"{r['kind']}, t = {r['t_final']:.4g} s, V = {r['V_final']:.4g} m/s, min V "
+              f"{r['V_min']:.3g} m/s, max |beta| {r['beta_max']:.3g} rad)")  # fmt: skip
+    pairs = Counter((cont[c], brute[c]) for c in done if fa[c] and not fo[c])
+    print(f"same final attractor, other outcome ({sum(pairs.values())} cells): "
+          + (", ".join(f"map {a} / run {b}: {n}" for (a, b), n in sorted(pairs.items()))
+             or "none"))  # fmt: skip
+    conf = Counter((final_attractor(cont[c]), final_attractor(brute[c])) for c in done)
+    print("final attractors, map / run: "
+          + ", ".join(f"{a} / {b}: {n}" for (a, b), n in sorted(conf.items())))  # fmt: skip
+    print(f"agreement on the final attractor: {pct:.1f} % ({sum(fa.values())} of {len(done)}); "
+          f"on the outcome: {pct_out:.1f} %")  # fmt: skip
     speedup = t_brute / t_cont
+    summary = {
+        "params": str(param_path), "key": key, "grid": [n_theta, n_v], "V0": V0,
+        "thetas": thetas.tolist(), "V_inits": V_inits.tolist(), "settings": settings,
+        "machine": {"host": platform.node(), "cores": os.cpu_count()},
+        "continuation_s": t_cont, "continuation_load": list(load_a),
+        "brute_force_s": t_brute, "brute_force_load": list(load_b), "jobs": args.jobs,
+        "brute_force_reused": reused is not None, "cells_run": len(done),
+        "model_source": src,
+        "agreement_final_attractor_pct": pct, "agreement_outcome_pct": pct_out,
+        "cells": [{"theta": float(thetas[i]), "V_init": float(V_inits[j]), "map": cont[i, j],
+                   "reason": cont_r[i, j][1], "run": brute[i, j],
+                   "status": runs[i, j]["status"], "t_final": runs[i, j]["t_final"],
+                   "wall_time": runs[i, j]["wall_time"]} for i, j in done],
+    }  # fmt: skip
+    if reused is not None:
+        summary["speed_up_recorded"] = speedup
+        if args.summary:
+            args.summary.write_text(json.dumps(summary, indent=1))
+        print(f"wall time: continuation {t_cont:.2f} s now; brute force {t_brute:.2f} s RECORDED "
+              f"{reused['date']} for {len(done)} of {len(cells)} cells (not measured in this "
+              f"run)")  # fmt: skip
+        print(f"reused runs: recorded brute-force time {t_brute:.1f} s / continuation {t_cont:.2f} "
+              f"s = {speedup:.1f} (not a measured speed-up), agreement: {pct:.1f} %")  # fmt: skip
+        return 0
+    summary["speed_up"] = speedup
+    if args.summary:
+        args.summary.write_text(json.dumps(summary, indent=1))
     print(f"wall time: continuation {t_cont:.2f} s, brute force {t_brute:.2f} s, ratio "
           f"{speedup:.1f}")  # fmt: skip
-    print(f"speed-up: {speedup:.1f}, agreement: {pct_all:.1f} %")
+    print(f"speed-up: {speedup:.1f}, agreement: {pct:.1f} %")
     return 0
 
 

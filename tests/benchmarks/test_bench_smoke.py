@@ -1,13 +1,15 @@
 """Smoke tests of the comparison benchmarks (not the benchmarks themselves: no timings asserted).
 
-``benchmarks/vs_bruteforce.py`` runs end to end on a 3 x 2 grid with a 5 s time budget and
-prints its summary line in the documented format; ``benchmarks/vs_auto.py`` skips cleanly
-(one line, exit 0) when bifpy or gfortran is missing, as in CI.
+``benchmarks/vs_bruteforce.py`` runs end to end on a 4 x 3 grid with short runs and its map
+agrees with the runs on the cells they decide; its rule is checked on a constructed diagram;
+``benchmarks/vs_auto.py`` skips cleanly (one line, exit 0) when bifpy or gfortran is missing,
+as in CI.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import re
 import sys
 from pathlib import Path
@@ -29,56 +31,119 @@ def _load(name: str) -> ModuleType:
     return mod
 
 
-def test_vs_bruteforce_small_grid_prints_summary_line(capsys: pytest.CaptureFixture[str]) -> None:
+def test_vs_bruteforce_tiny_grid_map_agrees_with_runs_on_decided_cells(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """End to end on a 4 x 3 grid of the shipped set: both maps, the summary line, the cache.
+
+    The reference is the brute-force side itself (an independent method: time runs of the
+    reduced model). The runs are short (at most 1000 s simulated; near V0 the fast branch's
+    speed mode settles in 450-750 s), so only the cells whose run *decided* (settled on an attractor of the
+    diagram, or ended by a status such as lift-off) are compared, and on those the map must
+    give the same final attractor. Not timed: the speed-up is not asserted.
+    """
     vs = _load("vs_bruteforce")
-    # θ up to 0.1 rad: the fast branch L1 and the no-attractor band; 5 s runs (not settled)
-    rc = vs.main(["--n-theta", "3", "--n-v", "2", "--theta-max", "0.1", "--t-end", "5",
-                  "--orbits", "2", "--workers", "2"])  # fmt: skip
+    summary = tmp_path / "summary.json"
+    # small steering angles and initial speeds near V0: the fast branch L1 of any calibration
+    # (its folds lie at larger angles), reached in a few hundred seconds of simulated time
+    args = ["--grid", "4x3", "--theta-min", "0.001", "--theta-max", "0.003", "--v-min", "73",
+            "--v-max", "81", "--t-end", "1000", "--jobs", "2", "--cache-dir", str(tmp_path),
+            "--summary", str(summary)]  # fmt: skip
+    assert vs.main(args) == 0
     out = capsys.readouterr().out.strip().splitlines()
-    assert rc == 0
-    assert "3 steering angles x 2 initial speeds = 6 cells" in out[0]
+    assert "4 steering angles x 3 initial speeds = 12 cells" in out[0]
     m = re.fullmatch(r"speed-up: (\d+(?:\.\d+)?), agreement: (\d+(?:\.\d+)?) %", out[-1])
     assert m is not None, out[-1]
-    assert 0.0 <= float(m.group(2)) <= 100.0
-    # 5 s runs cannot settle on a steady turn whose speed mode takes ~10^3 s: all transient,
-    # so no cell can agree and the printed agreement must be exactly 0
-    assert float(m.group(2)) == 0.0
-    assert any(line.startswith("disagreements (6)") for line in out)
+    data = json.loads(summary.read_text())
+    assert data["brute_force_reused"] is False
+    assert len(data["cells"]) == 12
+    decided = [c for c in data["cells"] if c["run"] not in vs.UNDECIDED]
+    assert len(decided) >= 9, [c["run"] for c in data["cells"]]
+    wrong = [c for c in decided
+             if vs.final_attractor(c["map"]) != vs.final_attractor(c["run"])]  # fmt: skip
+    assert wrong == []
+    # the printed agreement is the fraction of agreeing cells
+    n_ok = sum(vs.final_attractor(c["map"]) == vs.final_attractor(c["run"]) for c in data["cells"])
+    assert float(m.group(2)) == pytest.approx(100.0 * n_ok / 12, abs=0.05)
+    # --reuse reads the cached runs and does not claim a measured speed-up
+    assert vs.main([*args, "--reuse"]) == 0
+    out2 = capsys.readouterr().out.strip().splitlines()
+    assert any("REUSED" in line for line in out2)
+    assert not out2[-1].startswith("speed-up:")
+    assert out2[-1].endswith(f"agreement: {float(m.group(2)):.1f} %")
+
+
+def _crossing_diagram(vs: ModuleType) -> ModuleType:
+    th = vs.np.array([0.0, 1.0])
+
+    def curve(V0: float, V1: float, n_u: int, label: str, P: float = 1e4):
+        return vs.Curve(th, vs.np.array([V0, V1]), vs.np.array([n_u, n_u]), (label, label),
+                        vs.np.array([P, P]))  # fmt: skip
+
+    # at θ = 0.5: stable F at 65, saddle S at 40, unstable U at 20, stable W at 7.5 m/s, and a
+    # stable cycle band [26, 30] between U and S
+    curves = (curve(70, 60, 0, "F"), curve(45, 35, 1, "S"), curve(20, 20, 2, "U"),
+              curve(10, 5, 0, "W"))  # fmt: skip
+    band = vs.CycleBand("C", th, vs.np.array([26.0, 26.0]), vs.np.array([30.0, 30.0]))
+    return vs.Diagram(curves, (band,), (), 0.0, 0.5)
 
 
 def test_vs_bruteforce_rule_on_a_constructed_diagram() -> None:
     vs = _load("vs_bruteforce")
-    th = vs.np.array([0.0, 1.0])
-    fast = vs.StableObject(
-        "F", "equilibrium", th, vs.np.array([70.0, 60.0]), vs.np.array([70.0, 60.0])
-    )
-    slow = vs.StableObject(
-        "S", "equilibrium", th, vs.np.array([10.0, 5.0]), vs.np.array([10.0, 5.0])
-    )
-    cyc = vs.StableObject("C", "cycle", th, vs.np.array([20.0, 20.0]), vs.np.array([30.0, 30.0]))
-    d = vs.Diagram((fast, slow, cyc), (), 0.0, 0.5)
-    # at θ = 0.5: F at 65, cycle band [20, 30], S at 7.5 m/s
-    assert vs.predict(d, 0.5, 80.0, -1.0) == "F"  # decelerating from above: the first is F
-    assert vs.predict(d, 0.5, 40.0, -1.0) == "C"  # next one below 40 is the cycle's band
-    assert vs.predict(d, 0.5, 40.0, +1.0) == "F"
-    assert vs.predict(d, 0.5, 25.0, +1.0) == "C"  # inside the band
-    assert vs.predict(d, 0.5, 15.0, -1.0) == "S"
-    assert vs.predict(d, 0.5, 5.0, -1.0) == vs.NONE  # nothing below: no attractor
-    assert vs.predict(d, 0.5, 90.0, +1.0) == vs.NONE
-    # with the branches known, the sign outside the equilibria is fixed by the diagram: above
-    # the fastest equilibrium the speed falls, below the slowest it rises
-    branches = ((th, vs.np.array([70.0, 60.0])), (th, vs.np.array([10.0, 5.0])))
-    d2 = vs.Diagram((fast, slow, cyc), (), 0.0, 0.5, branches)
-    assert sorted(d2.equilibrium_speeds(0.5)) == [7.5, 65.0]
-    assert vs.predict(d2, 0.5, 90.0, +1.0) == "F"
-    assert vs.predict(d2, 0.5, 5.0, -1.0) == "S"
-    assert vs.predict(d2, 0.5, 40.0, -1.0) == "C"  # between equilibria: the given sign
-    run = {"status": "completed", "kind": "steady", "V_final": 65.5, "V_mean": 65.5}
-    assert vs.brute_class(d, 0.5, run) == "F"  # within 2 % + 0.2 m/s of 65
-    run["V_final"] = 50.0
-    assert vs.brute_class(d, 0.5, run) == "steady-other"
-    assert vs.brute_class(d, 0.5, {"status": "liftoff"}) == vs.NONE
-    assert vs.brute_class(d, 0.5, {"status": "solver_failed"}) == "failed"
+    d = _crossing_diagram(vs)
+    assert [e.V for e in d.equilibria(0.5)] == [7.5, 20.0, 40.0, 65.0]
+    assert [e.kind for e in d.equilibria(0.5)] == ["stable", "unstable", "saddle", "stable"]
+
+    def up() -> float:
+        return 1.0
+
+    def down() -> float:
+        return -1.0
+
+    def pred(V: float, du=up) -> str:
+        return vs.predict(d, 0.5, V, du)[0]
+
+    assert pred(90.0) == "F"  # above the fastest: down, whatever du/dt says
+    assert pred(50.0, down) == "F"  # just above the saddle: away from it, up to F
+    assert pred(35.0) == "C"  # just below the saddle: down, into the cycle band from above
+    assert pred(28.0) == "C"  # inside the band
+    assert pred(24.0, up) == "W"  # saddle above: down, below the band, passing U, to W
+    assert pred(15.0, up) == "W"  # W below is stable: down to it (du/dt not used)
+    assert pred(5.0, down) == "W"  # below the slowest, stable: up to it
+    # a saddle blocks: between U and S going up there is nothing stable before S
+    d2 = vs.Diagram(d.curves, (), (), 0.0, 0.5)
+    assert vs.predict(d2, 0.5, 35.0, up)[0] == "W"  # saddle above: down, passing U to W
+    # between two unstable equilibria only the initial speed change decides
+    u2 = vs.Curve(d.curves[2].theta, vs.np.array([30.0, 30.0]), vs.np.array([2, 2]),
+                  ("U2", "U2"), vs.np.array([1e4, 1e4]))  # fmt: skip
+    two = (d.curves[0], d.curves[2], u2)
+    d5 = vs.Diagram(two, (), (), 0.0, 0.5)
+    assert vs.predict(d5, 0.5, 25.0, up)[0] == "F"
+    assert vs.predict(d5, 0.5, 25.0, down)[0] == "stopped"
+    calls = []
+    vs.predict(d5, 0.5, 50.0, lambda: calls.append(1) or 1.0)
+    assert calls == []  # with a stable neighbour the right-hand side is not evaluated
+    d3 = vs.Diagram(d.curves[:3], (), (), 0.0, 0.5)  # without W
+    assert vs.predict(d3, 0.5, 35.0, up)[0] == "stopped"  # down with nothing stable below
+    assert vs.predict(d3, 0.5, 5.0, down)[0] == "ground-loop"  # up, through U, blocked by S
+    # lift-off: the attractor reached has a tyre load below the simulator's threshold
+    low = vs.Curve(d.curves[3].theta, d.curves[3].V, d.curves[3].n_unstable, ("W", "W"),
+                   vs.np.array([0.5, 0.5]))  # fmt: skip
+    d4 = vs.Diagram((*d.curves[:3], low), (), (), 0.0, 0.5)
+    assert vs.predict(d4, 0.5, 5.0, down)[0] == "liftoff"
+    assert vs.final_attractor("liftoff") == vs.NONE and vs.final_attractor("W") == "W"
+    # the brute-force side's classes
+    run = {"theta": 0.5, "status": "completed", "kind": "steady", "V_final": 65.5}
+    assert vs.brute_outcome(d, run) == "F"  # within 2 % + 0.2 m/s of 65
+    assert vs.brute_outcome(d, {**run, "V_final": 50.0}) == "steady-other"
+    assert vs.brute_outcome(d, {**run, "V_final": 40.0}) == "steady-other"  # a saddle
+    per = {"theta": 0.5, "status": "completed", "kind": "periodic", "V_mean": 28.0}
+    assert vs.brute_outcome(d, per) == "C"
+    tr = {"theta": 0.5, "status": "completed", "kind": "transient", "beta_max": 3.0}
+    assert vs.brute_outcome(d, tr) == "ground-loop"
+    assert vs.brute_outcome(d, {**tr, "beta_max": 0.1}) == "transient"
+    assert vs.brute_outcome(d, {"theta": 0.5, "status": "liftoff"}) == "liftoff"
+    assert vs.brute_outcome(d, {"theta": 0.5, "status": "solver_failed"}) == "failed"
 
 
 def test_vs_auto_skips_without_bifpy(
