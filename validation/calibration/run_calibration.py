@@ -77,6 +77,17 @@ D0 = {**C1, "mass": 8000.0, "Ix": _SPEC.Ix, "Iy": _SPEC.Iy, "Iz": _SPEC.Iz}
 E1 = {**D0, "C_D0": 0.068, "k_r": 2.5, "tyre_n_floor": 0.52}
 # E2: E1 with a firmer nose pre-charge (static nose stroke 0.17 of 0.20 m instead of 0.19)
 E2 = {**E1, "P0_n": 0.8e6}
+# Round F (docs/calibration.md): a sliding floor on the main tyres (Rankin's curve decays to
+# ~0.1 of the peak at 90 deg slip; dry concrete keeps 0.3-0.6) arrests the skid of the slow turn,
+# so the steering Hopf opens a stable limit-cycle family instead of a spin to rest.
+# F1: E2 + main floor 0.5
+F1 = {**E2, "tyre_m_floor": 0.5}
+# F2: F1 with the main peak at a slightly larger slip: HB left of LP4 by 0.07 rad
+F2 = {**F1, "tyre_m_kb": 0.85}
+# F3: F2 with the main floor 0.6 (wider stable cycle window)
+F3 = {**F2, "tyre_m_floor": 0.6}
+# F4: F1 with a higher nose floor: LP4 0.06 rad right of the Hopf, the V0 trend of E2 kept
+F4 = {**F1, "tyre_n_floor": 0.56}
 C2a = {**C1, "C_m0": 0.045, "k_r": 2.0, "C_nb": -0.1}
 C2b = {**C2a, "C_D0": 0.055}
 C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
@@ -84,6 +95,7 @@ C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
 CANDIDATES: dict[str, dict[str, float]] = {
     "spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2, "B1": B1, "B2": B2, "B3": B3, "C1": C1,
     "D0": D0, "E1": E1, "E2": E2, "C2a": C2a, "C2b": C2b, "C2c": C2c,
+    "F1": F1, "F2": F2, "F3": F3, "F4": F4,
 }  # fmt: skip
 
 

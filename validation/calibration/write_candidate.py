@@ -36,9 +36,16 @@ REASONS: dict[str, tuple[str, str]] = {
         "0.3-0.6 of the peak on dry concrete",
     ),
     "tyre_m_kb": (
-        "main tyre peak at a smaller slip: moves LP1 right and LP3 left; 0.8 keeps "
-        "LP4 in 0.55-0.6 and l1 < 0 at the Hopf",
+        "main tyre peak at a smaller slip: moves LP1 right and LP3 left; 0.8-0.85 keeps "
+        "LP4 in 0.55-0.6 and l1 < 0 at the Hopf (0.85 with the main floor: Hopf 0.07 rad "
+        "left of LP4, Round F)",
         "0.7-1",
+    ),
+    "tyre_m_floor": (
+        "main sliding floor past the peak (Rankin's curve keeps only ~0.1 of the peak at 90 deg "
+        "slip): arrests the skid of the slow turn, so the steering Hopf opens a stable limit-cycle "
+        "family (docs/calibration.md, Round F)",
+        "0.3-0.6 of the peak on dry concrete",
     ),
     "k_r": (
         "fin effectiveness (larger fin lift slope / tail dynamic pressure / arm): moves "
