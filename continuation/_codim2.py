@@ -49,7 +49,7 @@ import itertools
 import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
@@ -112,7 +112,11 @@ class Curve:
         Hopf curves: ``kappa`` (``omega^2`` or ``-lambda^2`` at a neutral saddle).
     l1 : ndarray, shape (k,) or None
         Hopf curves: first Lyapunov coefficient (Kuznetsov normalisation; ``nan`` where
-        ``kappa <= 0``). ``None`` for fold curves.
+        ``kappa <= 0``), from one-level central differences of an analytic Jacobian
+        (relative accuracy ~1e-8) or two-level ones of ``f`` (~1e-9): the GH test
+        function; the reported points
+        (``EP``, ``ZH``, ``HH`` data ``l1``) carry the Richardson-extrapolated value, and a
+        sign change is confirmed and refined with it. ``None`` for fold curves.
     special_points : tuple of SpecialPoint
         Codimension-2 points (``CP``, ``BT``, ``ZH`` on fold curves; ``BT``, ``GH``, ``ZH``,
         ``HH`` on Hopf curves) and the two end points ``EP``, in arclength order.
@@ -767,6 +771,9 @@ def _continue(
     if settings.detect_codim2:
         specials = _detect(system, ys, run.s, infos, settings, locate_counter)
     for idx, label in ((0, "EP1"), (k - 1, "EP2")):
+        ep_data: dict[str, Any] = {"message": run.message}
+        if is_hopf:
+            ep_data["l1"] = _accurate_l1(system, ys[idx])
         specials.append(
             SpecialPoint(
                 kind="EP",
@@ -777,7 +784,7 @@ def _continue(
                 bracket=(float(run.s[idx]), float(run.s[idx])),
                 unstable_change=(int(n_unst[idx]), int(n_unst[idx])),
                 eigenvalues=eig[idx],
-                data={"message": run.message},
+                data=ep_data,
                 label=label,
             )
         )
@@ -892,7 +899,9 @@ def _point_info(system: _AnySystem, y: np.ndarray, settings: Settings) -> _Point
         extra["rest"] = rest
         if kappa > 0:
             omega = float(np.sqrt(kappa))
-            forms = MultilinearForms(F.prob, x, p, jacobian=A)
+            # two difference levels instead of three: only the sign matters between points
+            # (_detect confirms a sign change with the accurate value)
+            forms = MultilinearForms(F.prob, x, p, jacobian=A, levels=2)
             try:
                 l1 = first_lyapunov_coefficient(F.prob, x, p, omega, forms=forms)
             except np.linalg.LinAlgError:
@@ -940,10 +949,35 @@ def _detect(
                 continue
             if ta == 0 and idx > 0:
                 continue  # counted in the previous bracket
+            if kind == "GH":
+                # the sign change of the cheap l1: confirm it with the accurate values at the
+                # bracket's ends (which also give the secant start of the refinement)
+                ta, tb = _accurate_l1(system, ys[idx]), _accurate_l1(system, ys[idx + 1])
+                if not (np.isfinite(ta) and np.isfinite(tb)) or ta * tb > 0:
+                    logger.debug("cheap l1 sign change in [%d, %d] not confirmed", idx, idx + 1)
+                    continue
+                a = replace(a, tests={**a.tests, "GH": ta})
+                b = replace(b, tests={**b.tests, "GH": tb})
             point = _locate(system, kind, idx, ys, s, a, b, settings, counter)
             if point is not None:
                 found.append(point)
     return found
+
+
+def _accurate_l1(system: _AnySystem, y: np.ndarray) -> float:
+    """Richardson-extrapolated ``l1`` at a point of a Hopf curve (``nan`` where undefined)."""
+    if y[-1] <= 0:
+        return np.nan
+    F = system.F
+    x, p = system.split(y)
+    forms = MultilinearForms(F.prob, x, p)
+    try:
+        val = first_lyapunov_coefficient(F.prob, x, p, float(np.sqrt(y[-1])), forms=forms)
+    except np.linalg.LinAlgError:
+        val = np.nan
+    F.nfev += forms.nfev
+    F.njev += forms.njev + 1
+    return float(val)
 
 
 def _locate(
@@ -1026,19 +1060,7 @@ def _defining_function(system, kind, a, b, settings):
     if system.kind == "HB" and kind == "GH":
 
         def psi(y):
-            x, p = system.split(y)
-            if y[-1] <= 0:
-                return np.nan
-            forms = MultilinearForms(F.prob, x, p)
-            try:
-                val = first_lyapunov_coefficient(
-                    F.prob, x, p, float(np.sqrt(y[-1])), forms=forms
-                )
-            except np.linalg.LinAlgError:
-                return np.nan
-            F.nfev += forms.nfev
-            F.njev += forms.njev + 1
-            return val
+            return _accurate_l1(system, y)
 
         return psi, theta_of(a.tests["GH"], b.tests["GH"])
     if kind == "ZH" and system.kind == "HB":
@@ -1088,12 +1110,14 @@ def _point_data(system: _AnySystem, kind: str, y: np.ndarray, ev: np.ndarray, se
                 data["omega"] = abs(pair[0].imag)
             else:
                 data["omega"] = float(np.sqrt(max(y[-1], 0.0)))
+                data["l1"] = _accurate_l1(system, y)
         elif kind == "HH":
             pair = _hopf_pair_indices(ev, float(y[-1]))
             rest = np.delete(ev, pair)
             other = _crossing_pair(rest)
             data["omega1"] = float(np.sqrt(max(y[-1], 0.0)))
             data["omega2"] = abs(other[0].imag)
+            data["l1"] = _accurate_l1(system, y)
     except (np.linalg.LinAlgError, ContinuationError) as exc:
         data["error"] = f"normal-form coefficients failed: {exc}"
     return data

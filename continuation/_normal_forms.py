@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -62,9 +63,31 @@ _EPS = float(np.finfo(float).eps)
 _LEVELS = 3
 
 
-def _step(j: int, scale: float) -> float:
+def _step(j: int, scale: float, levels: int = _LEVELS) -> float:
     # Richardson-extrapolated central differences of order j: error ~ h^(2L) + eps / h^j.
-    return 2.0 * _EPS ** (1.0 / (j + 2 * _LEVELS)) * scale
+    return 2.0 * _EPS ** (1.0 / (j + 2 * levels)) * scale
+
+
+@lru_cache(maxsize=8)
+def _signs(j: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``2^j`` sign vectors of a ``j``-fold central difference and their products."""
+    signs = np.array(list(itertools.product((1.0, -1.0), repeat=j))).reshape(-1, j)
+    weights = np.prod(signs, axis=1)
+    signs.setflags(write=False)
+    weights.setflags(write=False)
+    return signs, weights
+
+
+def _canonical(d: np.ndarray) -> tuple[bytes, float]:
+    """A key of the line through ``d`` and the sign taking ``d`` to its representative.
+
+    The mixed derivative is linear in each direction, so ``M(.., -d, ..) = -M(.., d, ..)``:
+    directions equal up to sign share one stencil (e.g. the imaginary parts of ``q`` and
+    ``conj q``).
+    """
+    k = int(np.flatnonzero(d)[0])
+    sign = 1.0 if d[k] > 0 else -1.0
+    return (sign * d).tobytes(), sign
 
 
 def _inner(a: np.ndarray, b: np.ndarray) -> complex:
@@ -86,6 +109,13 @@ class MultilinearForms:
         steps are proportional to it (default 1).
     jacobian : ndarray, optional
         ``f_x(x, p)`` when the caller already has it (dense, shape ``(n, n)``).
+    levels : int
+        Richardson levels ``L`` (1 to 3, default 3), each with its optimal step
+        ``h = 2 eps^(1/(j+2L)) scale`` and a relative accuracy of about ``eps^(2L/(j+2L))``.
+        One level (a plain central difference) is three times cheaper than three: ~4e-11
+        for ``B`` and ~1.5e-8 for ``C`` from the Jacobian, but ~5e-7 for ``C`` from ``f``
+        (two levels: ~1e-9); enough for the sign of a coefficient along a curve, not for
+        reported values.
 
     Attributes
     ----------
@@ -101,9 +131,13 @@ class MultilinearForms:
         *,
         scale: float = 1.0,
         jacobian: np.ndarray | None = None,
+        levels: int = _LEVELS,
     ):
         if not (np.isfinite(scale) and scale > 0):
             raise ContinuationError(f"scale must be a positive finite number, got {scale!r}")
+        if levels not in (1, 2, 3):
+            raise ContinuationError(f"levels must be 1, 2 or 3, got {levels!r}")
+        self.levels = int(levels)
         self.prob = prob
         self.x = np.array(x, dtype=float)
         self.p = np.array(p, dtype=float)
@@ -111,6 +145,9 @@ class MultilinearForms:
         self.nfev = 0
         self.njev = 0
         self._A: np.ndarray | None = None
+        # Evaluations by stencil point: the forms at one (x, p) share many points (all of
+        # B(q, .) and B(conj q, .) use x +- h Re q, x +- h Im q), so each is computed once.
+        self._cache: dict[bytes, np.ndarray] = {}
         if jacobian is not None:
             A = np.asarray(jacobian, dtype=float)
             if A.shape != (self.x.size, self.x.size):
@@ -124,28 +161,39 @@ class MultilinearForms:
         """The Jacobian ``f_x(x, p)`` as a dense array (computed once)."""
         if self._A is None:
             self._A = self._jac(self.x)
+        else:
+            self._cache.setdefault(b"J" + self.x.tobytes(), self._A)
         return self._A
 
     def _jac(self, x: np.ndarray) -> np.ndarray:
-        self.njev += 1
-        J = self.prob.jac_x(x, self.p)
-        return J.toarray() if sp.issparse(J) else np.asarray(J, dtype=float)
+        key = b"J" + x.tobytes()
+        J = self._cache.get(key)
+        if J is None:
+            self.njev += 1
+            J = self.prob.jac_x(x, self.p)
+            J = J.toarray() if sp.issparse(J) else np.asarray(J, dtype=float)
+            self._cache[key] = J
+        return J
 
     def _f(self, x: np.ndarray) -> np.ndarray:
-        self.nfev += 1
-        return self.prob.rhs(x, self.p)
+        key = b"f" + x.tobytes()
+        F = self._cache.get(key)
+        if F is None:
+            self.nfev += 1
+            F = self.prob.rhs(x, self.p)
+            self._cache[key] = F
+        return F
 
     # -- real mixed derivatives -------------------------------------------------------------
     def _stencil(self, dirs: list[np.ndarray], h: float, last: np.ndarray | None) -> np.ndarray:
         j = len(dirs)
-        total: np.ndarray | None = None
-        for signs in itertools.product((1.0, -1.0), repeat=j):
-            xs = self.x + h * sum(s * d for s, d in zip(signs, dirs, strict=True))
-            val = self._f(xs) if last is None else self._jac(xs) @ last
-            term = float(np.prod(signs)) * val
-            total = term if total is None else total + term
-        assert total is not None
-        return total / (2.0 * h) ** j
+        signs, weights = _signs(j)
+        points = self.x + h * (signs @ np.array(dirs))
+        if last is None:
+            vals = [self._f(xs) for xs in points]
+        else:
+            vals = [self._jac(xs) @ last for xs in points]
+        return (weights @ np.array(vals)) / (2.0 * h) ** j
 
     def _real_mixed(self, dirs: list[np.ndarray], last: np.ndarray | None) -> np.ndarray:
         """Mixed derivative along real ``dirs`` (of ``J(.) last`` when ``last`` is given)."""
@@ -157,10 +205,10 @@ class MultilinearForms:
         if not units:  # order one with the Jacobian: a plain product
             assert last is not None
             return self.A @ last
-        h = _step(len(units), self.scale)
+        h = _step(len(units), self.scale, self.levels)
         # Richardson tableau on h, h/2, h/4 (even powers of h in the error expansion).
-        col = [self._stencil(units, h / 2.0**i, last) for i in range(_LEVELS)]
-        for level in range(1, _LEVELS):
+        col = [self._stencil(units, h / 2.0**i, last) for i in range(self.levels)]
+        for level in range(1, self.levels):
             fac = 4.0**level
             col = [(fac * col[i + 1] - col[i]) / (fac - 1.0) for i in range(len(col) - 1)]
         return col[0] * float(np.prod(norms))
@@ -188,15 +236,24 @@ class MultilinearForms:
             fd = vecs[:-1]
         else:
             fd, last = vecs, None  # type: ignore[assignment]
-        # Expand the differenced arguments into real and imaginary parts.
+        # Expand the differenced arguments into real and imaginary parts. The real mixed
+        # derivative is symmetric in its directions and odd in each: terms whose directions
+        # agree up to order and signs (as in C(q, q, conj q)) are computed once.
         parts = [(np.real(v).astype(float), np.imag(v).astype(float)) for v in fd]
         out = np.zeros(n, dtype=complex)
+        done: dict[tuple[bytes, ...], np.ndarray] = {}
         for choice in itertools.product((0, 1), repeat=len(parts)):
             dirs = [parts[i][c] for i, c in enumerate(choice)]
             if any(not np.any(d) for d in dirs):
                 continue
+            canon = [_canonical(d) for d in dirs]
+            key = tuple(sorted(k for k, _ in canon))
+            sign = float(np.prod([sg for _, sg in canon]))
+            if key not in done:
+                reps = [sg * d for d, (_, sg) in zip(dirs, canon, strict=True)]
+                done[key] = self._real_mixed(reps, last)
             factor = 1j ** sum(choice)
-            out += factor * self._real_mixed(dirs, last)
+            out += factor * sign * done[key]
         return out if is_complex else out.real
 
     def B(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
