@@ -63,8 +63,14 @@ _TOL = 1e-10
 (ours ``locate_tol``, AUTO EPSS)."""
 
 
+_MAX_IT = 30
+"""Both codes: iteration cap of the special-point location (ours ``locate_max_iter``, AUTO
+ITMX; the 12 used before lost the UAV spec set's CP at EPSS = 1e-10: the secant iteration on
+AUTO's noisy cusp test function needed more)."""
+
+
 def _settings(**kw: Any) -> Settings:
-    return Settings(newton_tol=_TOL, locate_tol=_TOL, **kw)
+    return Settings(newton_tol=_TOL, locate_tol=_TOL, locate_max_iter=_MAX_IT, **kw)
 
 
 _AUTO_KIND = {
@@ -230,8 +236,8 @@ def _auto_settings(case: Case, ds: float, curve: bool = False) -> dict[str, Any]
     return dict(
         ips=auto.IPS_EQUILIBRIUM, ndim=case.x0.size, npar=len(case.free), nmx=case.auto_nmx,
         ilp=0 if curve else 1, isp=1, jac=1, ds=ds, dsmin=1e-8, dsmax=case.auto_dsmax, rl0=lo,
-        rl1=hi, a0=-1e30, a1=case.auto_a1, epsl=_TOL, epsu=_TOL, epss=_TOL, itnw=8, nwtn=4, itmx=12,
-        npr=100000, iads=1,
+        rl1=hi, a0=-1e30, a1=case.auto_a1, epsl=_TOL, epsu=_TOL, epss=_TOL, itnw=8, nwtn=4,
+        itmx=_MAX_IT, npr=100000, iads=1,
     )  # fmt: skip
 
 
@@ -626,8 +632,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\n".join(details))
     ratio = tot["ours"] / tot["auto"] if tot["auto"] > 0 else math.nan
     print(
-        f"tolerances, both codes: corrector {_TOL:g}, special-point location {_TOL:g}; "
-        f"AUTO's points read back from its text output (about 11 digits)"
+        f"tolerances, both codes: corrector {_TOL:g}, special-point location {_TOL:g} in at "
+        f"most {_MAX_IT} iterations; AUTO's points read back from its text output (about 11 "
+        "digits)"
     )
     print(f"UAV: largest difference in the free parameters {tot['dp']:.2g}, in the state "
           f"{tot['dx']:.2g}; as AUTO reports them: {tot['d']:.2g}")  # fmt: skip
