@@ -94,7 +94,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         type=_positive,
         default=None,
         metavar="S",
-        help="longest time run (default: 600 s; runs stop once settled)",
+        help="longest time run (default: 3000 s; runs stop once settled)",
     )
     p.add_argument(
         "--workers",

@@ -13,10 +13,11 @@ thrust trimmed at ``V0``, then a steering step to θ_l at ``t_step``):
 Both runs are classified by the same :func:`reduced_model.classify` call (the options of
 :func:`classify_options`), and :func:`compare` turns the three into structured
 :class:`Check` records with tolerances (steady speed 0.5 %, yaw rate 1 %, sideslip 0.2°; cycle
-min/max of V and β 3 %, period 2 %; the kind and branch of the attractor). A dominant-mode
-check fits the slow modes of the approach to each steady turn (:func:`fit_modes`, a
-multi-channel matrix-pencil fit of damped exponentials) and compares them with the rightmost
-eigenvalues of the reduced Jacobian (5 %).
+min/max of V and β 3 %, period 2 %; the kind and branch of the attractor). The dominant-mode
+checks (:mod:`validation.modes`) kick steady turns of the diagram in both models, fit the
+modes of the responses (multi-channel matrix pencil) and compare them with the rightmost
+eigenvalues of the reduced Jacobian (5 %), and check that the fitted growth rate changes sign
+at the steering Hopf points; they are the result's ``mode_summary``.
 
 How the attractor of an initial condition is predicted (:func:`predict`): at the point's θ_l
 all equilibria of the branch are collected and sorted by speed; equilibria with exactly one
@@ -57,9 +58,20 @@ from reduced_model import (
     simulate_test_point,
 )
 from validation._arrays import frozen_array
+from validation.modes import (
+    SLOW_MODE_LIMIT,
+    ModeFit,
+    dominant_slow_mode,
+    fit_modes,
+    hopf_sign_check,
+    mode_checks,
+    run_mode_checks,
+    slow_mode,
+)
 
 __all__ = [
     "CLASSIFY_OPTIONS",
+    "SLOW_MODE_LIMIT",
     "TOLERANCES",
     "Check",
     "Equilibrium",
@@ -72,12 +84,16 @@ __all__ = [
     "choose_test_points",
     "classify_options",
     "compare",
+    "dominant_slow_mode",
     "equilibria_at",
     "fit_modes",
+    "hopf_sign_check",
     "mode_checks",
     "predict",
     "read_points_file",
+    "run_mode_checks",
     "run_point",
+    "slow_mode",
     "validate",
 ]
 
@@ -114,24 +130,54 @@ CLASSIFY_OPTIONS: Mapping[str, Any] = MappingProxyType(
 )
 """The classification options shared by every witness of every point (see :func:`classify`)."""
 
-DEFAULT_T_END = 600.0
+DEFAULT_T_END = 3000.0
 """Longest time run [s]. Runs stop early once settled (the reduced run by its settled test with
-:data:`CLASSIFY_OPTIONS`; the multibody run is given the reduced run's settling time plus a
-margin, capped here)."""
+:func:`classify_options`; the multibody run by its own, stricter one, and it is given at most
+the reduced run's settling time plus a margin, see :func:`multibody_t_end`). The slowest
+stable steady turns of the calibrated set (the large-angle fast branch, slowest eigenvalue
+-0.001 to -0.005 1/s) need this much from a poorly placed start; the chooser places its
+points so that they need far less."""
 
-MULTIBODY_MARGIN = (1.25, 30.0)
-"""Multibody run length = factor * (reduced settling time) + offset [s], capped at t_end."""
+MULTIBODY_MARGIN = (1.25, 30.0, 4.0)
+"""Multibody run length = max(factor * t_red + offset, t_red + tau_factor * tau) [s], capped
+at t_end, with t_red the reduced run's settling time and tau the prediction's slowest time
+constant 1/|Re lambda_max|. The second term lets the multibody witness close the gap between
+its own steady turn and the reduced model's (up to ~1 %, the tolerances) at the slow rate:
+e^-4 of 1 % is below the steady test. The run stops earlier once settled (its own test)."""
+
+
+SETTLE_WINDOW_TAU = 0.5
+"""Steady verdict window in slowest time constants (at least ``CLASSIFY_OPTIONS["window"]``).
+
+With a window W = 0.5 tau the steady test (spread and drift over W below 2e-4 relative) bounds
+the window mean's offset from the limit of an exponential approach by ~2x the spread (as the
+50 s window does for tau <= 100 s, see :data:`CLASSIFY_OPTIONS`): the verdict's distance from
+the limit stays a tenth of the speed tolerance whatever the time constant. A fixed 50 s
+window on a 250 s approach would accept a mean ~5x the spread away from the limit."""
+
+
+def slowest_rate(prediction: Prediction | None) -> float:
+    """``-max Re(lambda)`` [1/s] of a steady prediction's Jacobian (its slowest decay), or NaN
+    (periodic, no eigenvalues, or not stable)."""
+    if prediction is None or prediction.kind != "steady" or prediction.eigenvalues.size == 0:
+        return math.nan
+    s = -float(np.max(prediction.eigenvalues.real))
+    return s if s > 0.0 else math.nan
 
 
 def classify_options(prediction: Prediction | None = None) -> dict[str, Any]:
     """Classification options for a point: :data:`CLASSIFY_OPTIONS`, with a window of at least
-    4.6 predicted periods for a periodic prediction (the periodic test needs 4 maxima)."""
+    4.6 predicted periods for a periodic prediction (the periodic test needs 4 maxima), and of
+    at least :data:`SETTLE_WINDOW_TAU` slowest time constants for a steady one."""
     opts = dict(CLASSIFY_OPTIONS)
     opts["steady_atol"] = dict(CLASSIFY_OPTIONS["steady_atol"])
     if prediction is not None and prediction.kind == "periodic":
         T = prediction.values.get("period", math.nan)
         if math.isfinite(T):
             opts["window"] = max(float(opts["window"]), 4.6 * T)
+    sigma = slowest_rate(prediction)
+    if math.isfinite(sigma):
+        opts["window"] = max(float(opts["window"]), SETTLE_WINDOW_TAU / sigma)
     return opts
 
 
@@ -328,36 +374,6 @@ class Check:
             "scaled_error_multibody": self.scaled_error_multibody,
             "passed": self.passed,
             "note": self.note,
-        }
-
-
-@dataclass(frozen=True)
-class ModeFit:
-    """Damped exponentials fitted to the approach of a run to its steady turn.
-
-    ``eigenvalues`` [1/s] (complex, one per conjugate pair with ω >= 0, by decreasing real
-    part) fitted on ``window`` [s]; ``residual`` the relative rms misfit; ``message`` when the
-    fit was not possible.
-    """
-
-    source: str
-    window: tuple[float, float]
-    eigenvalues: np.ndarray
-    residual: float
-    ok: bool
-    message: str = ""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "eigenvalues", frozen_array(self.eigenvalues, complex))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "source": self.source,
-            "window": list(self.window),
-            "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
-            "residual": self.residual,
-            "ok": self.ok,
-            "message": self.message,
         }
 
 
@@ -714,12 +730,19 @@ def _failed_series(message: str, source: str) -> TimeSeries:
     )
 
 
-def multibody_t_end(reduced_run: TimeSeries | None, t_end: float) -> float:
-    """Length of the multibody run [s]: the reduced run's settling time with a margin."""
+def multibody_t_end(
+    reduced_run: TimeSeries | None, t_end: float, prediction: Prediction | None = None
+) -> float:
+    """Length of the multibody run [s]: the reduced run's settling time with a margin
+    (:data:`MULTIBODY_MARGIN`, a steady prediction's slowest time constant included), capped
+    at ``t_end``; ``t_end`` without a successful reduced run."""
     if reduced_run is None or not reduced_run.success or len(reduced_run) < 2:
         return t_end
-    factor, offset = MULTIBODY_MARGIN
-    return float(min(t_end, factor * reduced_run.t[-1] + offset))
+    factor, offset, tau_factor = MULTIBODY_MARGIN
+    t_red = float(reduced_run.t[-1])
+    sigma = slowest_rate(prediction)
+    slow = t_red + tau_factor / sigma if math.isfinite(sigma) else 0.0
+    return float(min(t_end, max(factor * t_red + offset, slow)))
 
 
 def run_multibody(
@@ -925,218 +948,6 @@ def compare(
 
 
 # ---------------------------------------------------------------------------------------------
-# Dominant modes
-# ---------------------------------------------------------------------------------------------
-def fit_modes(
-    ts: TimeSeries,
-    t0: float,
-    t1: float,
-    order: int,
-    channels: Sequence[str] = ("V", "r", "beta"),
-    max_samples: int = 400,
-    dt_max: float | None = None,
-) -> ModeFit:
-    """Fit ``order`` damped exponentials (plus a constant) to ``ts`` on ``[t0, t1]``.
-
-    A multi-channel matrix-pencil fit: the channels (each centred and scaled by its range over
-    the window) share their poles; the samples are decimated to at most ``max_samples`` (and a
-    spacing of at most ``dt_max`` [s]); the pencil of the stacked Hankel matrices, truncated to
-    rank ``order + 1`` by SVD, gives the discrete poles ``z``, and ``λ = log(z) / dt``. The pole
-    nearest ``z = 1`` is the constant (the steady turn itself) and is dropped.
-
-    Returns
-    -------
-    ModeFit
-        Eigenvalues [1/s] with ``Im >= 0`` (one per conjugate pair), by decreasing real part.
-    """
-    t = np.asarray(ts.t)
-    sel = (t >= t0) & (t <= t1)
-    if np.count_nonzero(sel) < 4 * (order + 2):
-        return ModeFit(
-            ts.source,
-            (t0, t1),
-            np.zeros(0, complex),
-            math.nan,
-            False,
-            f"too few samples in [{t0:.4g}, {t1:.4g}] s",
-        )
-    tt = t[sel]
-    dt0 = float(np.median(np.diff(tt)))
-    step = max(1, math.ceil(tt.size / max_samples))
-    if dt_max is not None:
-        step = max(1, min(step, math.floor(dt_max / dt0)))
-    idx = np.arange(0, tt.size, step)
-    dt = dt0 * step
-    Y = []
-    for c in channels:
-        y = np.asarray(ts.channel(c))[sel][idx]
-        scale = float(np.ptp(y))
-        if scale > 0 and np.all(np.isfinite(y)):
-            Y.append((y - y.mean()) / scale)
-    if not Y:
-        return ModeFit(
-            ts.source,
-            (t0, t1),
-            np.zeros(0, complex),
-            math.nan,
-            False,
-            "no varying channel in the window",
-        )
-    # The centring leaves the constant as a pole at z = 1 (the mean is not the limit).
-    k = idx.size
-    L = k // 2
-    H = np.vstack([np.lib.stride_tricks.sliding_window_view(y, L + 1) for y in Y])
-    _, s, Vh = np.linalg.svd(H, full_matrices=False)
-    m = min(order + 1, Vh.shape[0])
-    Vm = Vh[:m].conj().T
-    z = np.linalg.eigvals(np.linalg.pinv(Vm[:-1]) @ Vm[1:])
-    # Residual of the least-squares amplitudes with these poles.
-    n = np.arange(k)
-    B = z[None, :] ** n[:, None]
-    resid = 0.0
-    for y in Y:
-        coef, *_ = np.linalg.lstsq(B, y.astype(complex), rcond=None)
-        resid += float(np.sum(np.abs(B @ coef - y) ** 2))
-    resid = math.sqrt(resid / sum(float(np.sum(y**2)) for y in Y))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.log(z.astype(complex)) / dt
-    const = int(np.argmin(np.abs(z - 1.0)))
-    lam = np.delete(lam, const)
-    lam = lam[np.isfinite(lam)]
-    lam = np.array([lv for lv in lam if lv.imag >= -1e-12 * max(1.0, abs(lv))], dtype=complex)
-    lam = lam[np.argsort(-lam.real)]
-    return ModeFit(
-        ts.source,
-        (float(tt[0]), float(tt[-1])),
-        lam,
-        resid,
-        True,
-        f"{m - 1} modes + constant, dt = {dt:.3g} s, {k} samples, "
-        f"singular values {np.array2string(s[: m + 1], precision=3)}",
-    )
-
-
-def _mode_groups(ev: np.ndarray) -> list[complex]:
-    """One eigenvalue per mode (Im >= 0), by decreasing real part."""
-    out = [complex(e) for e in ev if e.imag >= 0.0]
-    out.sort(key=lambda e: -e.real)
-    return out
-
-
-SLOW_MODE_LIMIT = 2.0
-"""|λ| [1/s] below which a Jacobian eigenvalue belongs to the slow speed–sideslip–yaw
-dynamics (the steering modes: |λ| ~ 0.01–1 1/s); the strut, tyre and roll modes are faster
-than 4 1/s with the shipped parameters."""
-
-
-def slow_mode(eigenvalues: np.ndarray) -> complex | None:
-    """The rightmost eigenvalue of the slow (lateral/speed) dynamics, one per pair (Im >= 0)."""
-    slow = [e for e in _mode_groups(eigenvalues) if abs(e) < SLOW_MODE_LIMIT]
-    return slow[0] if slow else None
-
-
-def dominant_slow_mode(eigenvalues: np.ndarray, separation: float = 1.5) -> complex | None:
-    """:func:`slow_mode` if it dominates: every other slow mode decays at least
-    ``separation`` times faster (otherwise two slow modes mix in the response and no single
-    rate can be read from it; the dominant-mode check is then not applicable)."""
-    target = slow_mode(eigenvalues)
-    if target is None:
-        return None
-    others = [
-        abs(e.real)
-        for e in _mode_groups(eigenvalues)
-        if abs(e) < SLOW_MODE_LIMIT and abs(e - target) > 1e-12
-    ]
-    if others and min(others) < separation * abs(target.real):
-        return None
-    return target
-
-
-def _fit_window(pred: Prediction, ts: TimeSeries) -> tuple[float, float, int, float]:
-    """Window [t0, t1], model order and largest sample spacing of the dominant-mode fit.
-
-    The target is :func:`slow_mode`. Every mode that decays no faster than 1.5 times the
-    target is fitted with it (order = their count, a pair counting 2); the window starts once
-    the faster modes have decayed by e^-9 relative to the target, at least 10 s after the
-    step and once the speed stays within 1 % of its final value (the linear regime), and lasts
-    8 time constants of the target (up to the
-    end of the run); the sampling resolves the fastest fitted frequency.
-    """
-    modes = _mode_groups(pred.eigenvalues)
-    target = slow_mode(pred.eigenvalues)
-    assert target is not None
-    s_t = abs(target.real)
-    inc = [m for m in modes if abs(m.real) <= 1.5 * s_t or m == target]
-    exc = [abs(m.real) for m in modes if m not in inc]
-    t_step = float(ts.metadata.get("test_point", {}).get("t_step", 2.0))
-    gap = max(min(exc) - s_t, 1e-6) if exc else 10.0 * s_t
-    # Linear regime: from the time the speed stays within 1 % of its final value (the run's
-    # own data; a straight-run start far below the turn's speed is far from linear at first).
-    V = np.asarray(ts.channel("V"))
-    far = np.flatnonzero(np.abs(V - V[-1]) > 0.01 * abs(V[-1]))
-    t_lin = float(ts.t[far[-1]]) if far.size else t_step
-    t0 = max(t_step + max(10.0, 9.0 / gap), t_lin)
-    t1 = min(float(ts.t[-1]), t0 + 8.0 / max(s_t, 1e-6))
-    order = sum(2 if abs(m.imag) > 0 else 1 for m in inc)
-    dt_max = 0.3 / max(max(abs(m) for m in inc), 1e-9)
-    return t0, t1, order, dt_max
-
-
-def mode_checks(
-    prediction: Prediction, reduced_run: TimeSeries | None, multibody_run: TimeSeries | None
-) -> tuple[tuple[ModeFit, ...], Check | None]:
-    """Fit the slowest mode of the approach to a steady turn in both runs and check it.
-
-    The steering step is the perturbation: the end of the approach to the steady turn is the
-    free response of the linearised system, dominated by the rightmost eigenvalue of the
-    Jacobian. The fitted eigenvalue nearest to it (in both runs) must be within 5 % of
-    ``|λ|`` (:data:`TOLERANCES` ``"mode"``).
-    """
-    if prediction.kind != "steady" or prediction.eigenvalues.size == 0:
-        return (), None
-    lam_J = dominant_slow_mode(prediction.eigenvalues)
-    if lam_J is None:
-        return (), None
-    fits: list[ModeFit] = []
-    found: dict[str, complex] = {}
-    for run in (reduced_run, multibody_run):
-        if run is None or not run.success:
-            continue
-        t0, t1, order, dt_max = _fit_window(prediction, run)
-        fit = fit_modes(run, t0, t1, order, dt_max=dt_max)
-        fits.append(fit)
-        if fit.ok and fit.eigenvalues.size:
-            found[run.source] = complex(
-                fit.eigenvalues[int(np.argmin(np.abs(fit.eigenvalues - lam_J)))]
-            )
-    rtol, _ = TOLERANCES["mode"]
-    tol = rtol * abs(lam_J)
-
-    def fmt(z: complex | None) -> str:
-        return "not fitted" if z is None else f"{z.real:.5g}{z.imag:+.5g}j"
-
-    er = abs(found["reduced"] - lam_J) / tol if "reduced" in found else math.nan
-    em = abs(found["multibody"] - lam_J) / tol if "multibody" in found else math.nan
-    ok = math.isfinite(er) and math.isfinite(em) and er <= 1 and em <= 1
-    check = Check(
-        "dominant_mode",
-        fmt(lam_J),
-        fmt(found.get("reduced")),
-        fmt(found.get("multibody")),
-        tol,
-        rtol,
-        0.0,
-        "1/s",
-        er,
-        em,
-        ok,
-        "rightmost slow (|λ| < 2/s) Jacobian eigenvalue vs the nearest one fitted to the "
-        "approach to the steady turn (|dλ|/|λ|)",
-    )
-    return tuple(fits), check
-
-
-# ---------------------------------------------------------------------------------------------
 # One point
 # ---------------------------------------------------------------------------------------------
 def run_point(
@@ -1181,7 +992,9 @@ def _witnesses(
     if multibody:
         t1 = time.perf_counter()
         try:
-            mb = run_multibody(params, point, multibody_t_end(red, t_end), break_tyres)
+            mb = run_multibody(
+                params, point, multibody_t_end(red, t_end, point.prediction), break_tyres
+            )
         except Exception as exc:
             status, reason = "failed", f"multibody run: {type(exc).__name__}: {exc}"
         wall["multibody"] = time.perf_counter() - t1
@@ -1215,12 +1028,8 @@ def finish(result: PointResult, study: Any) -> PointResult:
         reason = result.reason or f"no prediction: {result.point.note}"
         return replace(result, checks=(), status="no_prediction", reason=reason)
     checks = list(compare(result.point, pred, result.reduced, result.multibody, study))
-    fits: tuple[ModeFit, ...] = ()
-    if pred.kind == "steady":
-        fits, mc = mode_checks(pred, result.reduced_run, result.multibody_run)
-        if mc is not None:
-            checks.append(mc)
-    return replace(result, checks=tuple(checks), mode_fits=fits)
+    # the dominant modes are measured by kicking steady turns (validation.modes, in validate)
+    return replace(result, checks=tuple(checks))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1263,22 +1072,121 @@ def _regions(study: Any) -> list[_Region]:
     return out
 
 
-def _settles_in(V_eq: float, V_init: float, sigma: float, t_end: float) -> bool:
-    """Whether an exponential approach at rate ``sigma`` [1/s] (the rightmost eigenvalue) from
-    an offset |V_init - V_eq| (plus 1 % of V_eq for the turn-in transient) can meet the steady
-    test of :data:`CLASSIFY_OPTIONS` before ``t_end`` (window included); skips hopeless runs."""
+def settle_time(V_eq: float, offset: float, sigma: float, window: float, t_from: float) -> float:
+    """Predicted time [s] at which a run meets the steady test of :func:`classify_options`.
+
+    An exponential approach at rate ``sigma`` [1/s] (the rightmost eigenvalue, < 0) from a
+    speed offset ``offset`` [m/s] at time ``t_from`` [s], until the offset is below the
+    steady tolerance ``steady_rtol * V_eq``, plus the verdict ``window`` [s]. ``inf`` for
+    ``sigma >= 0``. Used to skip hopeless candidates, not to judge a run.
+    """
     if not sigma < 0.0:
-        return False
-    d0 = abs(V_init - V_eq) + 0.01 * V_eq
+        return math.inf
     tol = CLASSIFY_OPTIONS["steady_rtol"] * V_eq
-    t_needed = 2.0 + max(0.0, math.log(d0 / tol)) / -sigma + CLASSIFY_OPTIONS["window"]
-    return t_needed <= t_end
+    return t_from + max(0.0, math.log(max(offset, 1e-300) / tol)) / -sigma + window
+
+
+SHORT_RUN = 600.0
+"""Run length [s] (the paper's runs are 350-400 s) above which a steady region's angle gets a
+quiet start (:func:`quiet_start`) as its first candidate."""
+
+PAPER_B_RATIO = 45.0 / 77.0
+"""[Y21]'s point B: V_init = 45 m/s with the thrust trimmed at V0 = 77 m/s (a start far below
+the fast branch, reaching it by accelerating); the chooser uses V_init = ratio * V0."""
+
+
+def _slow_offset(
+    params: AircraftParameters, V0: float, theta: float, V_init: float, V_eq: float, t_probe: float
+) -> float:
+    """V(t_probe) - V_eq [m/s] of a reduced run from (θ, V_init) (NaN if the run fails)."""
+    tp = TestPoint(float(V0), float(V_init), float(theta), 2.0)
+    ts = simulate_test_point(params, tp, t_probe, sample_period=0.5)
+    if not ts.success or ts.t[-1] < t_probe - 1.0:
+        return math.nan
+    return float(ts.channel("V")[-1]) - V_eq
+
+
+QUIET_OFFSET = math.exp(3.0)
+"""Slow-mode speed offset of a quiet start, in steady tolerances (``steady_rtol * V_eq``, so
+0.4 % of V_eq): the run then creeps for about three slowest time constants before it settles,
+with an amplitude well above the integration noise, to fit the mode's rate in both witnesses
+(the multibody turn differs from the reduced one by up to a few 0.1 %, which shifts its own
+offset by as much), while the run stays a few time constants long."""
+
+
+def quiet_start(study: Any, theta: float, eq: Equilibrium) -> tuple[float, float, float] | None:
+    """A straight-run speed whose turn-in lands next to the steady turn ``eq`` with a small,
+    chosen amplitude of its slowest mode (one angle of :func:`quiet_starts`)."""
+    return quiet_starts(study, [(theta, eq)])[0]
+
+
+def quiet_starts(
+    study: Any, items: Sequence[tuple[float, Equilibrium]], map_fn: MapFn | None = None
+) -> list[tuple[float, float, float] | None]:
+    """Straight-run speeds whose turn-ins land next to the steady turns with a small, chosen
+    amplitude of their slowest mode, one per ``(theta, equilibrium)``.
+
+    After the steering step the fast modes decay within seconds and the run then creeps to
+    the turn along the slowest mode, at its rate; the amplitude of that mode, measured as the
+    speed offset ``V(t_probe) - V_eq`` once the other modes have decayed by e^-9, depends
+    smoothly (nearly linearly) on ``V_init``. Two short reduced runs (``V_init = V_eq`` and
+    ``0.95 V_eq``) and one secant step find the ``V_init`` whose offset is
+    ``-QUIET_OFFSET * steady_rtol * V_eq`` (approached from below, as [Y21]'s A). The run from
+    it still has to settle by itself, and the multibody run lands on its own, slightly
+    different, turn: nothing is extrapolated, the start only avoids a long creep. The probe
+    runs of all angles go through ``map_fn`` together (two rounds).
+
+    Returns
+    -------
+    list of (V_init [m/s], |offset| at t_probe [m/s], t_probe [s]), None where a probe fails.
+    """
+    mapper = map_fn or _serial_map
+    P, V0 = study.params, float(study.V0)
+    setup = []
+    for theta, eq in items:
+        ev = sorted(eq.eigenvalues.real, reverse=True)
+        # the slowest of the other modes (those decaying at least 1.5x faster than the slow one)
+        others = [-x for x in ev[1:] if x < 1.5 * ev[0]]
+        t_probe = 2.0 + max(30.0, 9.0 / (others[0] if others else 1.0))
+        target = -QUIET_OFFSET * CLASSIFY_OPTIONS["steady_rtol"] * eq.V
+        setup.append((theta, eq, t_probe, target))
+    first = [(th, V) for th, eq, _, _ in setup for V in (eq.V, 0.95 * eq.V)]
+    jobs = [(P, V0, th, V, eq.V, tp) for (th, eq, tp, _) in setup for V in (eq.V, 0.95 * eq.V)]
+    a_first = list(mapper(_slow_offset, jobs))
+    tried = [
+        [(first[2 * k][1], a_first[2 * k]), (first[2 * k + 1][1], a_first[2 * k + 1])]
+        for k in range(len(setup))
+    ]
+    second: list[tuple[int, float]] = []
+    for k, (_th, eq, _tp, target) in enumerate(setup):
+        (V1, a1), (V2, a2) = tried[k]
+        if math.isfinite(a1) and math.isfinite(a2) and a1 != a2:
+            V3 = V1 + (target - a1) * (V2 - V1) / (a2 - a1)
+            if 0.5 * eq.V <= V3 <= 1.5 * eq.V:
+                second.append((k, V3))
+    jobs = [(P, V0, setup[k][0], V3, setup[k][1].V, setup[k][2]) for k, V3 in second]
+    for (k, V3), a3 in zip(second, mapper(_slow_offset, jobs), strict=True):
+        tried[k].append((V3, a3))
+    out: list[tuple[float, float, float] | None] = []
+    for k, (_th, _eq, t_probe, target) in enumerate(setup):
+        good = [(V, a) for V, a in tried[k] if math.isfinite(a)]
+        if not good:
+            out.append(None)
+            continue
+        V_best, a_best = min(good, key=lambda p: abs(p[1] - target))
+        out.append((V_best, abs(a_best), t_probe))
+    return out
 
 
 def _candidates(
-    study: Any, region: _Region, model: GroundModel, t_end: float = DEFAULT_T_END
+    study: Any,
+    region: _Region,
+    model: GroundModel,
+    t_end: float = DEFAULT_T_END,
+    map_fn: MapFn | None = None,
 ) -> list[tuple[float, float]]:
-    """(θ, V_init) candidates of a region, most preferred first (not yet screened)."""
+    """(θ, V_init) candidates of a region, most preferred first (not yet screened; the quiet
+    starts' probe runs go through ``map_fn``)."""
     width = region.hi - region.lo
     out: list[tuple[float, float]] = []
     if region.kind == "steady":
@@ -1295,26 +1203,66 @@ def _candidates(
             thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.8)]
         else:
             thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15)]
-        per_theta: list[list[tuple[float, float]]] = []
+        fast_branch = region.lo == 0.0  # reached from the straight run, as [Y21]'s A and B
+        found = []
         for th in thetas:
             eqs = [e for e in equilibria_at(study, th, model) if e.segment == region.label]
-            if not eqs:
-                continue
-            Ve = eqs[0].V
-            sigma = float(np.max(eqs[0].eigenvalues.real))
-            # A-like (just below the steady speed), B-like (well below), then around it; low
-            # starts later (a step at low speed and large angle can bring the aircraft to
-            # rest, but a slower turn-in can also avoid that).
-            per_theta.append(
-                [
-                    (th, Ve * g)
-                    for g in (0.975, 0.75, 1.03, 0.5, 0.9, 0.35, 0.6, 1.1)
-                    if _settles_in(Ve, Ve * g, sigma, t_end)
-                ]
-            )
-        # interleaved: every angle's first choice before any angle's second
-        for j in range(max((len(c) for c in per_theta), default=0)):
-            out += [c[j] for c in per_theta if j < len(c)]
+            if eqs:
+                found.append((th, eqs[0]))
+        if not ends and not fast_branch:
+            # A region away from the straight run and from a Hopf point (the large-angle fast
+            # branch, whose slowest mode decays in 200-1000 s): the angles where that mode
+            # decays fastest first (the shortest runs; the points stay within the budget).
+            found.sort(key=lambda te: float(np.max(te[1].eigenvalues.real)))
+
+        def window_of(th: float, eq: Equilibrium) -> float:
+            pred = Prediction("steady", region.label, th, {"V": eq.V}, eq.eigenvalues)
+            return float(classify_options(pred)["window"])
+
+        def rate(eq: Equilibrium) -> float:
+            return float(np.max(eq.eigenvalues.real))
+
+        # Slow turns: an A-like start would creep for a long time; they start quietly.
+        slow = [
+            (th, eq)
+            for th, eq in found
+            if settle_time(eq.V, 0.035 * eq.V, rate(eq), window_of(th, eq), 2.0) > SHORT_RUN
+        ]
+        quiet = dict(zip([th for th, _ in slow], quiet_starts(study, slow, map_fn), strict=True))
+        per_theta: list[list[tuple[float, float]]] = []
+        for th, eq in found:
+            Ve, sigma, window = eq.V, rate(eq), window_of(th, eq)
+            mine: list[tuple[float, float]] = []
+            q = quiet.get(th)
+            if q is not None and settle_time(Ve, q[1], sigma, window, q[2]) <= t_end:
+                mine.append((th, q[0]))
+            # A-like (just below the steady speed), B-like (well below; on the fast branch
+            # the paper's 45 m/s of 77), then around it; low starts later (a step at low
+            # speed and large angle can bring the aircraft to rest, but a slower turn-in
+            # can also avoid that). The offset of a start: its distance plus 1 % of V_eq
+            # for the turn-in transient.
+            b_like = [PAPER_B_RATIO * float(study.V0)] if fast_branch else [0.75 * Ve]
+            grid = [0.975 * Ve, *b_like, 1.03 * Ve, 0.5 * Ve, 0.9 * Ve, 0.35 * Ve, 0.6 * Ve]
+            grid += [0.75 * Ve] if fast_branch else []
+            grid.append(1.1 * Ve)
+            mine += [
+                (th, v)
+                for v in grid
+                if settle_time(Ve, abs(v - Ve) + 0.01 * Ve, sigma, window, 2.0) <= t_end
+            ]
+            per_theta.append(mine)
+        if fast_branch and per_theta and len(per_theta[0]) > 1:
+            # A and B at the first angle come first: they share it, as in the paper
+            first = per_theta[0]
+            out += first[:2]
+            per_theta[0] = first[2:]
+        # interleaved: every angle's first choice before any angle's second; next to a Hopf
+        # point the two angles closest to it first with all their starts (the growth-rate
+        # sign check needs both, and there the turn-in brakes to rest from some starts)
+        groups = [per_theta[:2], per_theta[2:]] if ends else [per_theta]
+        for grp in groups:
+            for j in range(max((len(c) for c in grp), default=0)):
+                out += [c[j] for c in grp if j < len(c)]
     else:
         # In the half of the stable stretch nearer the Hopf point: toward its other end the
         # family approaches a canard explosion / homoclinic orbit where the period and the
@@ -1366,10 +1314,20 @@ MAX_REJECTED = 14
 
 
 def _allocation(regions: Sequence[_Region], n: int) -> dict[str, int]:
-    """Points per region: one each, the rest to steady regions first (round robin)."""
+    """Points per region: one each (in region order while ``n`` lasts), the rest round robin
+    over the steady regions, the fast branch from the straight run first (it holds [Y21]'s A
+    and B); cycle regions get more only when there is no steady region (a region left short
+    gives its slots to the others later, see :func:`choose_extra`)."""
     alloc = {r.label: 0 for r in regions}
-    order = [r for r in regions if r.kind == "steady"] + [r for r in regions if r.kind != "steady"]
     left = n
+    for r in regions:
+        if left == 0:
+            break
+        alloc[r.label] += 1
+        left -= 1
+    steady = [r for r in regions if r.kind == "steady"]
+    steady.sort(key=lambda r: r.lo != 0.0)  # stable sort: the fast branch first
+    order = steady or list(regions)
     while left > 0 and order:
         for r in order:
             if left == 0:
@@ -1399,11 +1357,16 @@ def choose_test_points(
     """Eight points A–H, at least one in every region of the diagram.
 
     Regions are the stable, uniformly stable steady-turn segments and the first stable
-    stretch of every cycle family. Candidates inside each region (θ at 50 %, 30 %, 70 %, ...
-    of its θ range; V_init just below the steady speed as [Y21]'s A, well below as B, then
-    around it; for a cycle the middle of its speed range) are kept when the prediction is
-    unambiguous (:func:`predict` gives the region's attractor there and 5 % away in θ and
-    V_init) and, with ``verify``, when a reduced time run from it lands on the prediction
+    stretch of every cycle family; each gets one point, the rest go round robin to the steady
+    regions, the fast branch first (:func:`_allocation`). Candidates inside each region (θ at
+    50 %, 30 %, 70 %, ... of its θ range, next to a Hopf point close to it, and on the slow
+    large-angle branch the angles with the fastest slowest mode first; V_init just below the
+    steady speed as [Y21]'s A, on the fast branch the paper's B ratio 45/77 of V0 at the same
+    angle, then around it; where the slowest mode would make that a creep of more than
+    :data:`SHORT_RUN`, a :func:`quiet_start` first; for a cycle below and in its speed range)
+    are kept when the prediction is unambiguous (:func:`predict` gives the region's attractor
+    there and 5 % away in θ and V_init), when :func:`settle_time` says a run can settle within
+    ``t_end``, and, with ``verify``, when a reduced time run from it lands on the prediction
     (the steady or periodic checks of :func:`compare` pass for the reduced run).
 
     Parameters
@@ -1440,7 +1403,7 @@ def choose_test_points(
     for reg in regions:
         cands = []
         seen = set()
-        for th, vi in _candidates(study, reg, model, t_end):
+        for th, vi in _candidates(study, reg, model, t_end, mapper):
             key = (round(th, 9), round(vi, 6))
             if key in seen:
                 continue
@@ -1449,6 +1412,7 @@ def choose_test_points(
             if pred is not None:
                 cands.append((th, vi, pred))
         pending[reg.label] = cands
+    first_candidates = {k: list(v) for k, v in pending.items()}
     need = dict(alloc)
     rejected: dict[str, int] = {}
     rounds = 0
@@ -1534,7 +1498,20 @@ def choose_test_points(
         if donors and spare:
             extra_pts = choose_extra(study, donors, pending, spare, t_end, mapper, progress, chosen)
             chosen += extra_pts
-    chosen.sort(key=lambda c: (c[0].order, c[0].kind != "steady", c[1].steer_angle, -c[1].V_init))
+    # Named in branch order; on the fast branch the pair that shares the first angle (the
+    # paper's A at 75 and B at 45 m/s) comes first, then the others by angle.
+    ab_theta = {
+        reg.label: cands[0][0]
+        for reg in regions
+        if reg.lo == 0.0 and (cands := first_candidates.get(reg.label))
+    }
+
+    def order(c: tuple[_Region, ValidationPoint, TimeSeries | None]) -> tuple[Any, ...]:
+        reg, vp = c[0], c[1]
+        pair = abs(vp.steer_angle - ab_theta.get(reg.label, math.nan)) <= 1e-12
+        return (reg.order, reg.kind != "steady", not pair, vp.steer_angle, -vp.V_init)
+
+    chosen.sort(key=order)
     out = []
     for k, (_reg, vp, ts) in enumerate(chosen[:n]):
         named = replace(vp, name=_NAMES[k])
@@ -1734,80 +1711,6 @@ def with_predictions(study: Any, points: Sequence[ValidationPoint]) -> tuple[Val
 # ---------------------------------------------------------------------------------------------
 # The whole validation
 # ---------------------------------------------------------------------------------------------
-def hopf_sign_check(study: Any, results: Sequence[PointResult]) -> Check | None:
-    """Near a steering Hopf point, the fitted growth rate changes sign where continuation says.
-
-    Uses the steady points on the stable segment next to the Hopf point (the real part of
-    their fitted dominant mode, one line per witness through the two points nearest the Hopf
-    point) and the periodic points of its cycle family. Passed when every fitted rate on the
-    stable side is negative, every periodic point's runs end periodic (the rate is positive
-    there), and the zero of each line lies within 5 % of the Hopf angle θ_HB.
-    """
-    rtol = TOLERANCES["mode"][0]
-    for hb in [sp for sp in study.special_points if sp.kind == "HB"]:
-        segs = _hopf_segments(study, hb.label)
-        side: dict[str, list[tuple[float, float, float]]] = {"reduced": [], "multibody": []}
-        for r in results:
-            p = r.point.prediction
-            if p is None or p.kind != "steady" or p.region not in segs:
-                continue
-            lam_J = slow_mode(p.eigenvalues)
-            if lam_J is None:
-                continue
-            for f in r.mode_fits:
-                if f.ok and f.eigenvalues.size:
-                    lam = complex(f.eigenvalues[int(np.argmin(np.abs(f.eigenvalues - lam_J)))])
-                    th = r.point.steer_angle
-                    side[f.source].append((abs(th - hb.theta), th, lam.real))
-        periodic = [
-            r
-            for r in results
-            if r.point.prediction is not None and r.point.prediction.region == f"C({hb.label})"
-        ]
-        if len(side["multibody"]) < 2:
-            continue
-        zeros: dict[str, float] = {}
-        for src, pts in side.items():
-            pts.sort()
-            if len(pts) < 2 or pts[0][1] == pts[1][1] or pts[0][2] == pts[1][2]:
-                zeros[src] = math.nan
-                continue
-            (_, t1, s1), (_, t2, s2) = pts[0], pts[1]
-            zeros[src] = t1 - s1 * (t2 - t1) / (s2 - s1)
-        negative = all(x[2] < 0 for pts in side.values() for x in pts)
-        cyc_ok = all(
-            o is not None and str(o.kind) == "periodic"
-            for r in periodic
-            for o in (r.reduced, r.multibody)
-        )
-        tol = rtol * abs(hb.theta)
-        er = abs(zeros["reduced"] - hb.theta) / tol
-        em = abs(zeros["multibody"] - hb.theta) / tol
-        ok = negative and cyc_ok and er <= 1.0 and em <= 1.0
-        rates = "; ".join(
-            f"{src}: "
-            + ", ".join(f"{x[2]:.4g} at {x[1]:.4g}" for x in sorted(pts, key=lambda y: y[1]))
-            for src, pts in side.items()
-        )
-        return Check(
-            f"hopf_sign({hb.label})",
-            float(hb.theta),
-            zeros["reduced"],
-            zeros["multibody"],
-            tol,
-            rtol,
-            0.0,
-            "rad (theta_l)",
-            er,
-            em,
-            ok,
-            f"theta_l where the line through the fitted growth rates of the two steady points "
-            f"nearest {hb.label} crosses 0, against theta_HB; rates [1/s]: {rates}; "
-            f"{len(periodic)} point(s) on the cycle side end periodic: {cyc_ok}",
-        )
-    return None
-
-
 def validate(
     params: AircraftParameters,
     *,
@@ -1887,15 +1790,18 @@ def validate(
             verdict = "pass" if res.passed else ("FAIL" if res.status == "ok" else res.status)
             say(f"point {res.point.name}: {verdict} {res.reason}".rstrip())
         timings["multibody_runs"] = time.perf_counter() - t2
+        t3 = time.perf_counter()
+        say("dominant modes: kicking steady turns (both models)")
+        mode_summary, _ = run_mode_checks(study, map_fn=ex.map, break_tyres=break_tyres)
+        for c in mode_summary:
+            say(f"  {c.name}: {'pass' if c.passed else 'FAIL'}")
+        timings["mode_checks"] = time.perf_counter() - t3
     results = tuple(results_by_name[q.name] for q in pts)
     timings["reduced_runs"] += sum(r.wall_time.get("reduced", 0.0) for r in results) / max(
         1, workers
     )
-    summary = []
-    hs = hopf_sign_check(study, results)
-    if hs is not None:
-        summary.append(hs)
-    n_modes = sum(1 for r in results for c in r.checks if c.name == "dominant_mode")
+    summary = list(mode_summary)
+    n_modes = sum(1 for c in summary if c.name.startswith("dominant_mode"))
     if n_modes < 3:
         notes.append(f"dominant-mode check at {n_modes} steady turns (3 wanted)")
     timings["total"] = time.perf_counter() - t0

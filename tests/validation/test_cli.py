@@ -16,6 +16,7 @@ import math
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -286,3 +287,64 @@ def test_simulate_both_models_overlay(cli, tmp_path):
     # to 1e-3 (the multibody tests bound the steady-state differences more tightly).
     assert mb["final"]["V"] == pytest.approx(red["final"]["V"], rel=1e-3)
     assert "reduced run: completed" in proc.stdout and "multibody run: completed" in proc.stdout
+
+
+# ---------------------------------------------------------------------------------------------
+# uavbif validate --dask local: the same results as the process pool
+# ---------------------------------------------------------------------------------------------
+def _agreement_without_timings(path: Path) -> list[dict]:
+    """The points of an agreement.json without their wall times, NaN as a comparable text."""
+    data = json.loads(path.read_text(), parse_constant=lambda c: f"<{c}>")
+    for p in data["points"]:
+        p.pop("wall_time")
+    return data["points"]
+
+
+def _same(a, b, where: str = "") -> list[str]:
+    """Paths where two JSON trees differ; numbers compared to 1e-9 relative (a Dask worker
+    runs BLAS single-threaded, which changes the rounding of the reduced model's linear
+    algebra in the last bits, ~1e-14 relative)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a for d in _same(a[k], b[k], f"{where}/{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: lengths {len(a)} != {len(b)}"]
+        return [
+            d
+            for i, (x, y) in enumerate(zip(a, b, strict=True))
+            for d in _same(x, y, f"{where}[{i}]")
+        ]
+    num = (int, float)
+    if isinstance(a, num) and isinstance(b, num) and not isinstance(a, bool):
+        return [] if math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12) else [f"{where}: {a} != {b}"]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def test_validate_dask_local_equals_process_pool(cli, tmp_path):
+    """Two cheap user points (short runs) through a local Dask cluster and through the default
+    process pool: the same outcomes, checks and numbers."""
+    pytest.importorskip("dask.distributed", reason="the optional extra uavbif[dask]")
+    # Two small-circle turns of the slow branch (the runs settle within ~100 s); what they
+    # land on does not matter here, only that both executors give the same rows.
+    pts = tmp_path / "points.csv"
+    pts.write_text("name, steer_angle, V_init\nP, 0.71, 4.14\nQ, 0.76, 3.98\n")
+    common = ("--points", str(pts), "--t-end", "150", "--workers", "2", "--quiet")
+    pool = cli("validate", *common, "--out", str(tmp_path / "pool"))
+    assert pool.returncode in (0, 1), pool.stderr
+    with warnings.catch_warnings():
+        # Shutting a LocalCluster down can warn about worker processes or comms still
+        # closing; those are about teardown, not about the results compared here.
+        warnings.filterwarnings("ignore", module=r"distributed(\..*)?")
+        warnings.filterwarnings("ignore", category=ResourceWarning)
+        dsk = cli("validate", *common, "--dask", "local", "--out", str(tmp_path / "dask"))
+    assert dsk.returncode == pool.returncode, dsk.stderr
+    a = _agreement_without_timings(tmp_path / "pool" / "agreement.json")
+    b = _agreement_without_timings(tmp_path / "dask" / "agreement.json")
+    assert [p["name"] for p in a] == ["P", "Q"]
+    assert not _same(a, b), _same(a, b)
+    # the runs really happened on both paths (not an empty result)
+    for p in b:
+        assert p["reduced"]["t_end"] > 10.0 and p["multibody"]["t_end"] > 10.0
+        assert p["checks"]

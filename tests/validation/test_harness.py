@@ -4,6 +4,7 @@ and the CLI's bad-input path (one line, exit 2, before any long run)."""
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
@@ -131,6 +132,68 @@ def test_classify_options_window_covers_four_periods() -> None:
     assert H.classify_options(PRED)["window"] == H.CLASSIFY_OPTIONS["window"]
 
 
+def _approach(tau: float, V_lim: float, a0: float, t_end: float) -> TimeSeries:
+    """A closed-form exponential approach to a steady turn (V, and r and beta in proportion)."""
+    t = np.arange(0.0, t_end, 0.5)
+    e = np.exp(-t / tau)
+    return _series(t, V=V_lim + a0 * e, r=0.05 * (1.0 + 0.01 * e), beta=-0.01 + 1e-4 * e)
+
+
+def _first_steady(ts: TimeSeries, opts: dict, step: int) -> tuple[float, Outcome]:
+    """Time and verdict of the first prefix (every ``step`` samples) classified steady."""
+    from reduced_model import classify
+
+    opts = dict(opts)
+    window = opts.pop("window")
+    for k in range(int(window / 0.5) + 10, len(ts), step):
+        part = TimeSeries(t=ts.t[:k], channels={c: ts.channel(c)[:k] for c in CHANNELS})
+        o = classify(part, window, **opts)
+        if o.kind == OutcomeKind.STEADY:
+            return float(ts.t[k - 1]), o
+    raise AssertionError("never steady")
+
+
+@pytest.mark.parametrize("tau", [80.0, 250.0, 900.0])
+def test_steady_verdict_stays_a_tenth_of_the_speed_tolerance_from_the_limit(tau) -> None:
+    """The steady window grows with the slowest time constant (0.5 tau, at least 50 s): on a
+    closed-form exponential approach the first steady verdict's mean is within a tenth of the
+    0.5 % speed tolerance of the limit, for slow as for fast turns; the fixed 50 s window on a
+    slow approach accepts a mean several times farther away."""
+    V_lim = 30.0
+    pred = H.Prediction(
+        "steady", "L6", 1.0, {"V": V_lim}, np.array([-1.0 / tau, -0.6 + 1.5j, -0.6 - 1.5j])
+    )
+    opts = H.classify_options(pred)
+    assert opts["window"] == pytest.approx(max(50.0, 0.5 * tau))
+    ts = _approach(tau, V_lim, 0.3, 12.0 * tau)
+    step = max(2, int(tau / 50.0))  # samples of 0.5 s: a resolution of tau / 100
+    t_s, o = _first_steady(ts, opts, step)
+    tol_V = H.TOLERANCES["V"][0] * V_lim
+    assert abs(o.mean["V"] - V_lim) <= 0.1 * tol_V
+    # settle_time is a conservative estimate of that moment (by at most ~1 tau)
+    est = H.settle_time(V_lim, 0.3, -1.0 / tau, opts["window"], 0.0)
+    assert t_s <= est <= t_s + 1.2 * tau + 2.0
+    if tau >= 250.0:
+        fixed = dict(opts, window=H.CLASSIFY_OPTIONS["window"])
+        _, o50 = _first_steady(ts, fixed, step)
+        assert abs(o50.mean["V"] - V_lim) > 2.0 * abs(o.mean["V"] - V_lim)
+
+
+def test_multibody_run_length_covers_the_slow_mode() -> None:
+    t = np.arange(0.0, 400.0, 0.5)
+    red = _series(t, V=np.full_like(t, 30.0))
+    fast = H.Prediction("steady", "L1", 0.02, {"V": 70.0}, np.array([-0.05, -1.0]))
+    slow = H.Prediction("steady", "L6", 1.3, {"V": 30.0}, np.array([-0.004, -0.6]))
+    f, off, k = H.MULTIBODY_MARGIN
+    t_red = float(t[-1])
+    assert H.multibody_t_end(red, 3000.0, fast) == pytest.approx(
+        max(f * t_red + off, t_red + k / 0.05)
+    )
+    assert H.multibody_t_end(red, 3000.0, slow) == pytest.approx(t_red + k / 0.004)
+    assert H.multibody_t_end(red, 900.0, slow) == 900.0  # capped
+    assert H.multibody_t_end(None, 900.0, slow) == 900.0
+
+
 # ---------------------------------------------------------------------------------------------
 # The prediction rule on the uncalibrated spec diagram (L1 stable up to LP1 = 0.0094 rad)
 # ---------------------------------------------------------------------------------------------
@@ -236,14 +299,43 @@ def test_cli_unwritable_out_exit_2(tmp_path, capsys) -> None:
     assert err.count("\n") == 0 and "not writable" in err
 
 
-def test_cli_missing_dask_exit_2(tmp_path, capsys) -> None:
-    try:
-        import dask.distributed  # noqa: F401
-
-        pytest.skip("dask is installed")
-    except ImportError:
-        pass
+def test_cli_missing_dask_exit_2(tmp_path, capsys, monkeypatch) -> None:
+    # as if the optional extra were not installed (None in sys.modules: import raises)
+    monkeypatch.setitem(sys.modules, "dask", None)
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
     code = validate_main(["--dask", "local", "--out", str(tmp_path / "o"), "--quiet"])
     assert code == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "uavbif[dask]" in err
+
+
+# ---------------------------------------------------------------------------------------------
+# A stable cycle region gets a point whose runs land on the cycle
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_cycle_region_gets_a_point_whose_runs_land_on_the_cycle() -> None:
+    """The spec's uncalibrated set has a ~0.01 rad wide stable cycle stretch next to its HB1
+    (the calibrated default's is ~1e-4 rad and every turn-in brakes to rest there): the
+    chooser puts a point on it, and both the reduced and the multibody run end on the cycle
+    that the cycle continuation predicts (min/max of V and beta 3 %, period 2 %)."""
+    from validation.study import steering_study
+
+    params = spec_parameters()
+    study = steering_study(params, 77.0)
+    cyc = [r for r in H._regions(study) if r.kind == "periodic"]
+    assert cyc, "the spec set's diagram has no stable cycle stretch"
+    runs: dict[str, TimeSeries] = {}
+    # n = 3: one point per region (steady regions first, then the cycle region)
+    pts = H.choose_test_points(study, n=len(H._regions(study)), runs=runs)
+    on_cycle = [q for q in pts if q.prediction.region == cyc[0].label]
+    assert on_cycle, [(q.name, q.prediction.region) for q in pts]
+    q = on_cycle[0]
+    assert cyc[0].lo <= q.steer_angle <= cyc[0].hi
+    assert q.prediction.kind == "periodic"
+    res = H.run_point(params, q, reduced_run=runs[q.name], study=study)
+    assert res.status == "ok", res.reason
+    assert str(res.reduced.kind) == str(res.multibody.kind) == "periodic"
+    names = {c.name for c in res.checks}
+    assert {"attractor", "V_min", "V_max", "beta_min", "beta_max", "period"} <= names
+    failed = [(c.name, c.predicted, c.reduced, c.multibody) for c in res.checks if not c.passed]
+    assert not failed, failed
