@@ -38,6 +38,7 @@ import exudyn as exu
 import numpy as np
 from exudyn.itemInterface import (
     LoadForceVector,
+    LoadTorqueVector,
     MarkerBodyPosition,
     MarkerBodyRigid,
     ObjectConnectorRigidBodySpringDamper,
@@ -49,10 +50,10 @@ from exudyn.itemInterface import (
 )
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
-from reduced_model import AircraftParameters
+from reduced_model import AircraftParameters, Pulse
 
 from . import _contact
-from ._frames import FLIP, rotation_to_exudyn, steer_to_exudyn
+from ._frames import FLIP, reduced_rotation, rotation_to_exudyn, steer_to_exudyn
 from ._laws import GearLaws, Laws
 from ._mass import GEARS, MassSplit, split_mass, tyre_radius
 
@@ -88,16 +89,29 @@ def symbolic_kinds(symbolic: bool | str | Iterable[str], params: Any = None) -> 
 
 @dataclass(frozen=True)
 class Pose:
-    """A straight-run initial pose in the reduced model's variables (SI units, rad).
+    """An initial pose in the reduced model's variables (SI units, rad; body axes x forward,
+    y right, z down).
 
     ``height`` is the CG height above the runway (= -Z_g), ``strokes`` the strut strokes
-    (positive in compression), ``u`` the forward speed; everything else of the state is zero.
+    (positive in compression), ``u, v, w`` the CG velocity and ``p, q, r`` the rates in body
+    axes, ``phi, theta, psi`` the 3-2-1 angles, ``X, Y`` the ground position of the CG. The
+    defaults (zero) make a straight-run pose; the stroke rates are zero (the pistons move with
+    the fuselage).
     """
 
     height: float
     theta: float
     strokes: tuple[float, float, float]
     u: float
+    v: float = 0.0
+    w: float = 0.0
+    p: float = 0.0
+    q: float = 0.0
+    r: float = 0.0
+    phi: float = 0.0
+    psi: float = 0.0
+    X: float = 0.0
+    Y: float = 0.0
 
 
 class _Steering:
@@ -133,6 +147,25 @@ class _Steering:
         return steer_to_exudyn(self.angle) if t > self.t_on else 0.0
 
 
+class _Disturbance:
+    """The load pulse read by the disturbance loads' user functions (reduced-model frame).
+
+    ``armed`` is False while :mod:`._simulate` settles the trim (its passes restart the clock
+    at 0); the run phase arms it, and the pulse then acts on the run's time axis. Like the
+    steering, the loads are evaluated at the implicit step's end time.
+    """
+
+    __slots__ = ("armed", "pulse")
+
+    def __init__(self, pulse: Pulse) -> None:
+        self.pulse = pulse
+        self.armed = False
+
+    def loads(self, t: float) -> tuple[float, float]:
+        """(side force [N], yaw moment [N·m]) at run time t, zero unless armed."""
+        return self.pulse.loads(t) if self.armed else (0.0, 0.0)
+
+
 class MultibodyModel:
     """The assembled Exudyn system of one aircraft. Create with :func:`build_model`.
 
@@ -145,12 +178,16 @@ class MultibodyModel:
         params: AircraftParameters,
         pose: Pose,
         symbolic: bool | str | Iterable[str] = False,
+        disturbance: Pulse | None = None,
     ) -> None:
         self.params = params
         self.mass: MassSplit = split_mass(params)
         self.laws = Laws(params)
         self.steering = _Steering()
         self.symbolic = symbolic_kinds(symbolic, params)
+        if disturbance is not None and not isinstance(disturbance, Pulse):
+            raise TypeError(f"disturbance must be a Pulse, got {type(disturbance).__name__}")
+        self.disturbance = None if disturbance is None else _Disturbance(disturbance)
         self._recorded: list[Any] = []  # recorded functions must outlive the system
         self._build(pose)
 
@@ -163,12 +200,18 @@ class MultibodyModel:
         self._mbs = mbs
         gravity = [0.0, 0.0, -p.g]
 
-        A, cg, v0 = self._pose_frame(pose)
+        A, cg, v0, w0 = self._pose_frame(pose)
         r_f = ms.fuselage_cg
+
+        def velocity_of(local: np.ndarray) -> list[float]:
+            """Global velocity of a body-fixed point (Exudyn body coordinates from the CG)."""
+            return list(v0 + np.cross(w0, A @ np.asarray(local, dtype=float)))
+
         self._fus = mbs.CreateRigidBody(
             referencePosition=list(cg + A @ r_f),
             referenceRotationMatrix=A.tolist(),
-            initialVelocity=list(v0),
+            initialVelocity=velocity_of(r_f),
+            initialAngularVelocity=list(w0),
             inertia=RigidBodyInertia(ms.fuselage_mass, ms.fuselage_inertia),
             gravity=gravity,
             show=False,
@@ -192,6 +235,9 @@ class MultibodyModel:
             LoadForceVector(markerNumber=m_thrust, loadVector=[0.0, 0.0, 0.0], bodyFixed=True)
         )
 
+        if self.disturbance is not None:
+            self._add_disturbance_loads(self.disturbance)
+
         self._pistons: dict[str, Any] = {}
         self._oleos: dict[str, Any] = {}
         self._tyres: dict[str, Any] = {}
@@ -203,7 +249,8 @@ class MultibodyModel:
             piston = mbs.CreateRigidBody(
                 referencePosition=list(cg + A @ axle),
                 referenceRotationMatrix=A.tolist(),
-                initialVelocity=list(v0),
+                initialVelocity=velocity_of(axle),
+                initialAngularVelocity=list(w0),
                 inertia=RigidBodyInertia(ms.piston_mass[g], ms.piston_inertia[g]),
                 gravity=gravity,
                 show=False,
@@ -264,6 +311,37 @@ class MultibodyModel:
         self._add_sensors()
         mbs.Assemble()
 
+    def _add_disturbance_loads(self, dist: _Disturbance) -> None:
+        """Body-fixed side force and yaw moment at the aircraft CG (the pulse of ``dist``).
+
+        Exudyn's body axes are the reduced ones turned by π about x (y left, z up): a side
+        force Y (right) is -Y on Exudyn's y, a yaw moment N (about z down) is -N on its z.
+        """
+
+        def force(mbs: Any, t: float, loadVector: Any) -> list[float]:
+            return [0.0, -dist.loads(t)[0], 0.0]
+
+        def torque(mbs: Any, t: float, loadVector: Any) -> list[float]:
+            return [0.0, 0.0, -dist.loads(t)[1]]
+
+        mbs = self._mbs
+        mbs.AddLoad(
+            LoadForceVector(
+                markerNumber=self._m_cg,
+                loadVector=[0.0, 0.0, 0.0],
+                bodyFixed=True,
+                loadVectorUserFunction=force,
+            )
+        )
+        mbs.AddLoad(
+            LoadTorqueVector(
+                markerNumber=self._m_cg,
+                loadVector=[0.0, 0.0, 0.0],
+                bodyFixed=True,
+                loadVectorUserFunction=torque,
+            )
+        )
+
     def _user_function(self, kind: str, g: str) -> Any:
         """Python user function, or its recorded (C++) counterpart when ``symbolic``."""
         p = self.params
@@ -316,14 +394,14 @@ class MultibodyModel:
         column = getattr(p, f"V_gas_{gear}") / getattr(p, f"A_a_{gear}")
         return s_max + 0.5 * (column - s_max)
 
-    def _pose_frame(self, pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Exudyn rotation matrix, CG position and velocity of a straight-run pose."""
-        ct, st = math.cos(pose.theta), math.sin(pose.theta)
-        C = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])  # C_gb at φ = ψ = 0
-        A = rotation_to_exudyn(C)
-        cg = np.array([0.0, 0.0, pose.height])
-        v0 = A @ np.array([pose.u, 0.0, 0.0])
-        return A, cg, v0
+    def _pose_frame(self, pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Exudyn rotation matrix, CG position, CG velocity and angular velocity (global) of a
+        pose (Exudyn axes: the reduced ones with y and z reversed)."""
+        A = rotation_to_exudyn(reduced_rotation(pose.phi, pose.theta, pose.psi))
+        cg = np.array([pose.X, -pose.Y, pose.height])
+        v0 = A @ (FLIP * np.array([pose.u, pose.v, pose.w]))
+        w0 = A @ (FLIP * np.array([pose.p, pose.q, pose.r]))
+        return A, cg, v0, w0
 
     def _add_sensors(self) -> None:
         mbs = self._mbs

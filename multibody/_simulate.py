@@ -32,7 +32,7 @@ import exudyn as exu
 import numpy as np
 from scipy.optimize import brentq
 
-from reduced_model import AircraftParameters
+from reduced_model import AircraftParameters, Pulse
 from reduced_model.simulate import SimulationLimits
 from reduced_model.timeseries import RunStatus, TestPoint, TimeSeries, settled
 
@@ -235,6 +235,9 @@ class _Runner:
         self.early_stop = early_stop
         self.settle_window = settle_window
         self.settle_check_interval = settle_check_interval
+        # the last scheduled input (steering step or end of a pulse) before the settled test
+        dist = model.disturbance
+        self.t_quiet = max(test_point.t_step, dist.pulse.t_end if dist is not None else -math.inf)
         mbs = model._mbs
         self.mbs = mbs
         initial = exu.ConfigurationType.Initial
@@ -332,7 +335,7 @@ class _Runner:
                 return False
         if self.early_stop and t >= ph.next_settle_check:
             ph.next_settle_check = t + self.settle_check_interval
-            if t >= self.test_point.t_step + self.settle_window:
+            if t >= self.t_quiet + self.settle_window:
                 ts = self.timeseries(RunStatus.COMPLETED, "")
                 if settled(ts, self.settle_window):
                     ph.stopped_settled = True
@@ -482,11 +485,45 @@ def reduced_state(ts: TimeSeries, index: int = -2) -> np.ndarray:
     return np.array([float(ts.channel(names.get(n, n))[index]) for n in REDUCED_STATES])
 
 
+def state_pose(x: np.ndarray) -> Pose:
+    """The :class:`Pose` of a reduced-model state (12 reduced states, or all 15).
+
+    Raises ValueError for a wrong length or a non-finite entry.
+    """
+    from reduced_model.model import REDUCED_STATES, state_index
+
+    x = np.asarray(x, dtype=float).reshape(-1)
+    n = len(REDUCED_STATES)
+    if x.size not in (n, n + 3) or not np.all(np.isfinite(x)):
+        raise ValueError(f"initial_state must hold {n} or {n + 3} finite values, got {x.size}")
+    full = np.concatenate([x, np.zeros(3)]) if x.size == n else x
+
+    def get(name: str) -> float:
+        return float(full[state_index(name, full=True)])
+
+    return Pose(
+        height=-get("Z_g"),
+        theta=get("theta"),
+        strokes=(get("s_n"), get("s_ml"), get("s_mr")),
+        u=get("u"),
+        v=get("v"),
+        w=get("w"),
+        p=get("p"),
+        q=get("q"),
+        r=get("r"),
+        phi=get("phi"),
+        psi=get("psi"),
+        X=get("X_g"),
+        Y=get("Y_g"),
+    )
+
+
 def build_model(
     params: AircraftParameters,
     test_point: TestPoint,
     *,
     symbolic: bool | str | Iterable[str] = "auto",
+    disturbance: Pulse | None = None,
 ) -> MultibodyModel:
     """Assemble the Exudyn model in the hand static estimate of the straight run at ``V0``.
 
@@ -500,6 +537,9 @@ def build_model(
         Which user functions are recorded as Exudyn symbolic (C++) expressions instead of
         calling Python (same laws and trajectories, see ``multibody._symbolic``; the oleo needs
         ``mu_c = 0``). ``"auto"`` (default): the oleo only, the one measured faster.
+    disturbance : Pulse, optional
+        A load pulse, applied as body-fixed loads on the fuselage at the aircraft CG (only in
+        the run phase, on the run's time axis).
 
     Returns
     -------
@@ -510,7 +550,9 @@ def build_model(
         raise TypeError(f"params must be AircraftParameters, got {type(params).__name__}")
     if not isinstance(test_point, TestPoint):
         raise TypeError(f"test_point must be a TestPoint, got {type(test_point).__name__}")
-    model = MultibodyModel(params, hand_pose(params, test_point.V0), symbolic=symbolic)
+    model = MultibodyModel(
+        params, hand_pose(params, test_point.V0), symbolic=symbolic, disturbance=disturbance
+    )
     model.steering.set(test_point.steer_angle, test_point.t_step)
     return model
 
@@ -529,6 +571,8 @@ def simulate(
     settle_check_interval: float = 10.0,
     symbolic: bool | str | Iterable[str] = "auto",
     progress: Callable[[str], None] | None = None,
+    disturbance: Pulse | None = None,
+    initial_state: np.ndarray | None = None,
 ) -> TimeSeries:
     """Run one test point on the multibody model (see the module docstring for the phases).
 
@@ -554,6 +598,21 @@ def simulate(
         (``reduced_model.settled``), checked every ``settle_check_interval`` seconds.
     progress : callable, optional
         Called with a short text after each phase.
+    disturbance : Pulse, optional
+        A body-axis load pulse (side force, yaw moment) on the run's time axis: the same
+        object and semantics as ``reduced_model.simulate.simulate``'s. It acts in the run
+        phase only, as body-fixed loads on the fuselage at the aircraft CG.
+    initial_state : array, shape (12,) or (15,), optional
+        Start the run from this reduced-model state (``REDUCED_STATES`` order, optionally
+        followed by ψ, X_g, Y_g), e.g. a reduced steady turn, instead of the straight run at
+        ``V_init``: phase 1 still trims the thrust F_t(V0) on the straight run, then a second
+        system is assembled in that pose (:func:`state_pose`: attitude, height, strokes, body
+        velocities and rates of all five bodies) and run with the steering at
+        ``test_point.steer_angle`` from t = 0 (``V_init`` and ``t_step`` are not used). The
+        tyre deflections follow from the geometry; a state that is an equilibrium of the
+        reduced model is one of the multibody model to within the models' difference, from
+        which the run drifts along the slow modes (a perturbation experiment subtracts an
+        undisturbed run from the same start).
 
     Returns
     -------
@@ -567,11 +626,14 @@ def simulate(
         raise ValueError(f"t_end = {t_end!r}: allowed range (0, inf) s")
     if not (math.isfinite(settle_window) and settle_window > 0.0):
         raise ValueError(f"settle_window = {settle_window!r}: allowed range (0, inf) s")
+    pose = None if initial_state is None else state_pose(initial_state)
     solver = solver or SolverSettings()
     trim = trim or TrimSettings()
     limits = limits or SimulationLimits()
     wall0 = time.perf_counter()
-    model = build_model(params, test_point, symbolic=symbolic)
+    model = build_model(
+        params, test_point, symbolic=symbolic, disturbance=None if pose is not None else disturbance
+    )
     runner = _Runner(
         model,
         test_point,
@@ -593,6 +655,8 @@ def simulate(
         "params": params.to_dict(),
         "solver": {k: getattr(solver, k) for k in solver.__dataclass_fields__},
         "model": "exudyn",
+        "disturbance": None if disturbance is None else disturbance.to_dict(),
+        "initial_state": None if initial_state is None else [float(v) for v in initial_state],
     }
     steer, t_step = test_point.steer_angle, test_point.t_step
 
@@ -601,15 +665,35 @@ def simulate(
     meta["symbolic"] = sorted(model.symbolic)
     if progress:
         progress(f"trimmed thrust {thrust:.6g} N at V0 = {test_point.V0:g} m/s")
-    if ok and test_point.V_init != test_point.V0:
+    if ok and pose is None and test_point.V_init != test_point.V0:
         _, ok, msg = runner.settle(test_point.V_init, trim)
     if not ok:
         return runner.timeseries(RunStatus.SOLVER_FAILED, msg, meta)
-    q, qt = runner.current()
-    runner.set_initial(runner.shift_horizontal(q), qt)
+    if pose is None:
+        q, qt = runner.current()
+        runner.set_initial(runner.shift_horizontal(q), qt)
+    else:
+        # A second system assembled in the given pose; it inherits the trimmed thrust.
+        settle_time, wall = runner.settle_time, runner.wall
+        model = MultibodyModel(params, pose, symbolic=symbolic, disturbance=disturbance)
+        runner = _Runner(
+            model,
+            test_point,
+            solver,
+            limits,
+            check_interval=check_interval,
+            early_stop=early_stop,
+            settle_window=settle_window,
+            settle_check_interval=settle_check_interval,
+        )
+        runner.settle_time, runner.wall = settle_time, wall
+        t_step = -1.0  # steering on from the first step (the switch is t > t_step)
+        runner.t_quiet = disturbance.t_end if disturbance is not None else 0.0
 
     model.steering.set(steer, t_step)
     model.set_thrust(thrust)
+    if model.disturbance is not None:
+        model.disturbance.armed = True
     runner.phase = _Phase("run")
     ok, msg = runner.solve(t_end)
     ph = runner.phase

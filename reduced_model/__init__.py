@@ -79,6 +79,7 @@ __all__ += [
 # -- time-domain runs (reduced_model/simulate.py); the function itself stays
 # reduced_model.simulate.simulate so that the submodule name is not shadowed -----------------
 from .simulate import (  # noqa: E402
+    Pulse,
     SimulationLimits,
     SteerStep,
     simulate_test_point,
@@ -86,6 +87,7 @@ from .simulate import (  # noqa: E402
 )
 
 __all__ += [
+    "Pulse",
     "SimulationLimits",
     "SteerStep",
     "simulate_test_point",

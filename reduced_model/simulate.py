@@ -27,6 +27,7 @@ from .parameters import AircraftParameters, ParameterError
 from .timeseries import CHANNELS, RunStatus, TestPoint, TimeSeries, settled
 
 __all__ = [
+    "Pulse",
     "SimulationLimits",
     "SteerStep",
     "simulate",
@@ -62,6 +63,82 @@ class SteerStep:
     @property
     def breakpoints(self) -> tuple[float, ...]:
         return (float(self.t_step),)
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A smooth body-axis load pulse (a "kick") on the aircraft, for exciting its modes.
+
+    A side force along body y (right) through the CG and a yaw moment about body z (down), both
+    with the half-sine shape ``sin(π (t - t_start) / duration)`` on ``[t_start, t_start +
+    duration]`` and zero elsewhere, in the reduced model's body frame (x forward, y right,
+    z down): a positive ``yaw_moment`` yaws the nose to the right. Both simulators read the same
+    object (``reduced_model.simulate.simulate`` adds it to the rigid-body equations,
+    ``multibody.simulate`` applies it as body-fixed loads on the fuselage at the CG), on the
+    run's own time axis. The half-sine is continuous, so the stiff integrators see no jump
+    (they are restarted at both ends, where its slope jumps).
+
+    Attributes
+    ----------
+    t_start : float
+        Start of the pulse [s] (run time), finite.
+    duration : float
+        Length [s], in (0, 1000].
+    yaw_moment : float
+        Peak yaw moment N [N·m], finite.
+    side_force : float
+        Peak side force Y [N], finite.
+    """
+
+    t_start: float
+    duration: float
+    yaw_moment: float = 0.0
+    side_force: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("t_start", "duration", "yaw_moment", "side_force"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ParameterError(name, v, "must be a finite number (SI units)")
+        if not 0.0 < self.duration <= 1000.0:
+            raise ParameterError("duration", self.duration, "allowed range (0, 1000] s")
+
+    @property
+    def t_end(self) -> float:
+        """End of the pulse [s]."""
+        return float(self.t_start + self.duration)
+
+    @property
+    def breakpoints(self) -> tuple[float, float]:
+        """Where the shape's slope jumps (the integrators restart there) [s]."""
+        return (float(self.t_start), self.t_end)
+
+    def shape(self, t: Any) -> Any:
+        """The half-sine in [0, 1] at time(s) ``t`` [s] (float for a float, array for an array)."""
+        tt = np.asarray(t, dtype=float)
+        x = (tt - self.t_start) / self.duration
+        out = np.where((x > 0.0) & (x < 1.0), np.sin(math.pi * np.clip(x, 0.0, 1.0)), 0.0)
+        return float(out) if out.ndim == 0 else out
+
+    def loads(self, t: float) -> tuple[float, float]:
+        """``(side force [N], yaw moment [N·m])`` at time ``t`` [s]."""
+        a = self.shape(float(t))
+        return a * self.side_force, a * self.yaw_moment
+
+    @property
+    def impulse(self) -> tuple[float, float]:
+        """Time integrals of the side force [N·s] and of the yaw moment [N·m·s] (2 d / π each)."""
+        k = 2.0 * self.duration / math.pi
+        return k * self.side_force, k * self.yaw_moment
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "half_sine",
+            "t_start": float(self.t_start),
+            "duration": float(self.duration),
+            "yaw_moment": float(self.yaw_moment),
+            "side_force": float(self.side_force),
+        }
 
 
 Steer = float | Callable[[float], float] | SteerStep | TestPoint | None
@@ -200,6 +277,26 @@ def _bind(model: Any) -> _Bound:
     return _Bound(n=n, f=f, jac=jac, outputs=outputs, params=model.params)
 
 
+def _with_pulse(bound: _Bound, pulse: Pulse) -> _Bound:
+    """The binding with the pulse's loads added to v̇ and ṙ (the Jacobian does not change)."""
+    from .model import state_index
+
+    iv, ir = state_index("v", full=True), state_index("r", full=True)
+    mass, Iz = float(bound.params.mass), float(bound.params.Iz)
+    f0 = bound.f
+
+    def f(t: float, x: np.ndarray, theta_l: float) -> np.ndarray:
+        dx = f0(t, x, theta_l)
+        Y, N = pulse.loads(t)
+        if Y or N:
+            dx = np.array(dx, dtype=float)
+            dx[iv] += Y / mass
+            dx[ir] += N / Iz
+        return dx
+
+    return _Bound(n=bound.n, f=f, jac=bound.jac, outputs=bound.outputs, params=bound.params)
+
+
 # ---------------------------------------------------------------------------------------------
 # The run
 # ---------------------------------------------------------------------------------------------
@@ -223,6 +320,7 @@ def simulate(
     settle_options: Mapping[str, Any] | None = None,
     progress: Callable[[float, float], None] | None = None,
     metadata: Mapping[str, Any] | None = None,
+    disturbance: Pulse | None = None,
 ) -> TimeSeries:
     """Integrate the full 15-state model from ``x_init`` and sample its named channels.
 
@@ -271,6 +369,11 @@ def simulate(
         Called as ``progress(t, t_end)`` after each piece.
     metadata : mapping, optional
         Extra plain data stored in the result's metadata.
+    disturbance : Pulse, optional
+        A body-axis load pulse (times on this run's axis): its side force and yaw moment are
+        added to the rigid-body equations (``v̇ += Y/m``, ``ṙ += N/I_z``; the inertia tensor is
+        diagonal in the model). The integrator restarts at both ends of the pulse and takes at
+        most ``duration / 8`` per step inside it.
 
     Returns
     -------
@@ -281,7 +384,8 @@ def simulate(
         Work counters: ``nfev``, ``njev``, ``nlu``, ``wall_time`` [s]. Metadata (plain data,
         same keys as the multibody model where they overlap): ``params`` (the parameter set as
         a dict), ``steer`` (the steering spec), ``method``, ``rtol``, ``atol``, ``t_start``,
-        ``t_end``, ``stopped_settled``, ``limits``, plus ``metadata`` (``simulate_test_point``
+        ``t_end``, ``stopped_settled``, ``limits``, ``disturbance`` (the pulse as a dict, or
+        None), plus ``metadata`` (``simulate_test_point``
         adds ``test_point`` and ``label``).
     """
     wall0 = time.perf_counter()
@@ -303,6 +407,12 @@ def simulate(
     if method not in ("Radau", "BDF", "LSODA"):
         raise ValueError(f"method must be 'Radau', 'BDF' or 'LSODA' (stiff), got {method!r}")
     steer_fn, breaks, steer_desc = _steer_function(steer, bound.params.steer_angle)
+    pulse_breaks: tuple[float, ...] = ()
+    if disturbance is not None:
+        if not isinstance(disturbance, Pulse):
+            raise ParameterError("disturbance", disturbance, "must be a Pulse or None")
+        bound = _with_pulse(bound, disturbance)
+        pulse_breaks = disturbance.breakpoints
     if atol is None:
         atol = 1e-10
     if t_eval is None:
@@ -320,7 +430,7 @@ def simulate(
             raise ValueError("t_eval must lie within [t_start, t_end]")
     # Piece boundaries: regular chunks plus every steering discontinuity.
     cuts = set(np.arange(t_start, t_end, chunk).tolist()) | {t_end}
-    cuts |= {b for b in breaks if t_start < b < t_end}
+    cuts |= {b for b in (*breaks, *pulse_breaks) if t_start < b < t_end}
     cuts = sorted(c for c in cuts if c > t_start)
 
     times: list[np.ndarray] = [np.array([t_start])] if grid[0] == t_start else []
@@ -337,8 +447,12 @@ def simulate(
         # Inside a piece the steering is evaluated at t, but never beyond a discontinuity at
         # the piece's end (the implicit stages sample t_b itself).
         t_hi = float(np.nextafter(t_b, -math.inf)) if t_b in breakset else t_b
+        h_max = max_step
+        if disturbance is not None and t_a < disturbance.t_end and t_b > disturbance.t_start:
+            # a step must not jump over the pulse (the initial step guess sees zero load)
+            h_max = min(max_step, disturbance.duration / 8.0)
         ts_p, xs_p, x_end, fail_msg, counts = _integrate_piece(
-            bound, steer_fn, t_a, t_hi, t_b, x_a, te, method, rtol, atol, max_step
+            bound, steer_fn, t_a, t_hi, t_b, x_a, te, method, rtol, atol, h_max
         )
         for k in work:
             work[k] += counts[k]
@@ -396,6 +510,7 @@ def simulate(
         "t_start": t_start,
         "t_end": t_end,
         "stopped_settled": stopped_settled,
+        "disturbance": None if disturbance is None else disturbance.to_dict(),
         "limits": {
             "liftoff_load": limits.liftoff_load,
             "liftoff_time": limits.liftoff_time,

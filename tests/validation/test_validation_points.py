@@ -3,9 +3,10 @@
 The steering study and the eight points are computed once per session (continuation, reduced
 check runs, multibody runs in two worker processes, ~2–3 minutes); each point is then a test
 with the tolerances of ``validation.harness.TOLERANCES`` (steady speed 0.5 %, yaw rate 1 %,
-sideslip 0.2°; cycle extremes 3 %, period 2 %; the attractor's kind and branch; dominant mode
-5 %). The negative test breaks the multibody witness on purpose (lateral tyre curves scaled by
-0.5 through ``tyre_n_kf``/``tyre_m_kf``) and asserts that the agreement checks then fail.
+sideslip 0.2°; cycle extremes 3 %, period 2 %; the attractor's kind and branch); the kicked
+steady turns' dominant modes (5 %) and the Hopf sign check are in the result's mode summary.
+The negative test breaks the multibody witness on purpose (lateral tyre curves scaled by 0.5
+through ``tyre_n_kf``/``tyre_m_kf``) and asserts that the agreement checks then fail.
 """
 
 from __future__ import annotations
@@ -70,8 +71,6 @@ def test_point_agrees(validation_result, name: str) -> None:
     pred = r.point.prediction
     if pred.kind == "steady":
         assert {"attractor", "V", "r", "beta"} <= names
-        if H.dominant_slow_mode(pred.eigenvalues) is not None:
-            assert "dominant_mode" in names
     else:
         assert {"attractor", "V_min", "V_max", "beta_min", "beta_max", "period"} <= names
     for c in r.checks:
@@ -80,9 +79,10 @@ def test_point_agrees(validation_result, name: str) -> None:
 
 
 def test_dominant_mode_at_three_steady_turns(validation_result) -> None:
-    mode = [c for r in validation_result.results for c in r.checks if c.name == "dominant_mode"]
+    """The kicked steady turns (validation.modes): >= 3, every one within 5 %."""
+    mode = [c for c in validation_result.mode_summary if c.name.startswith("dominant_mode")]
     assert len(mode) >= 3
-    assert all(c.passed for c in mode), [(c.predicted, c.multibody) for c in mode]
+    assert all(c.passed for c in mode), [(c.name, c.predicted, c.multibody) for c in mode]
 
 
 def test_broken_multibody_witness_fails(validation_result) -> None:
