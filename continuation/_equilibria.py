@@ -32,11 +32,13 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.optimize import linear_sum_assignment
 
 from ._branch import Branch
 from ._events import Event, locate_on_curve, point_on_chord
@@ -244,6 +246,38 @@ def _hopf_test(lam: np.ndarray, settings: Settings) -> float:
     if np.any(factors == 0.0):
         return 0.0
     return -1.0 if np.count_nonzero(factors < 0) % 2 else 1.0
+
+
+def _matched_pairs(lam_a: np.ndarray, lam_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The complex pairs (``Im > 0`` members) of two spectra, matched by least distance."""
+    _, pa = _split_spectrum(lam_a)
+    _, pb = _split_spectrum(lam_b)
+    if pa.size == 0 or pb.size == 0:
+        return pa[:0], pb[:0]
+    rows, cols = linear_sum_assignment(np.abs(pa[:, None] - pb[None, :]))
+    return pa[rows], pb[cols]
+
+
+def _matched_crossing(lam_a: np.ndarray, lam_b: np.ndarray) -> tuple[complex, complex] | None:
+    """The one matched pair whose real part changes sign (``None`` unless exactly one)."""
+    ma, mb = _matched_pairs(lam_a, lam_b)
+    k = np.flatnonzero(ma.real * mb.real < 0)
+    return (complex(ma[k[0]]), complex(mb[k[0]])) if k.size == 1 else None
+
+
+def _pair_crossings(lam_a: np.ndarray, lam_b: np.ndarray, settings: Settings) -> int:
+    """Complex pairs whose real part changes sign between two spectra (pairs matched).
+
+    The pairs (``Im > 0`` members) of the two ends are matched by least total distance in
+    the complex plane; the real parts are shifted by the stability threshold as in
+    :func:`_hopf_test`. Pairs without a partner (turned real in between) are not counted.
+    """
+    ma, mb = _matched_pairs(lam_a, lam_b)
+    if ma.size == 0:
+        return 0
+    finite = np.concatenate([lam_a[np.isfinite(lam_a)], lam_b[np.isfinite(lam_b)]])
+    thr = settings.stability_tol * max(1.0, float(np.max(np.abs(finite))))
+    return int(np.count_nonzero((ma.real - thr) * (mb.real - thr) < 0))
 
 
 def _nearest_pair_distance(lam: np.ndarray, scale: float) -> tuple[float, float]:
@@ -542,6 +576,22 @@ def _locate_bp(ev: _Evaluator, y0: np.ndarray, t0: np.ndarray, settings: Setting
 
 
 # -- the branch analysis ------------------------------------------------------------------------
+# Bisections of one step when several Hopf crossings fall into it (2^-6 of the step).
+_MAX_HOPF_BISECTIONS = 6
+
+
+@dataclass(frozen=True)
+class _SubBracket:
+    """A part of a continuation step: end points, spectra, arclengths and unstable counts."""
+
+    ya: np.ndarray
+    yb: np.ndarray
+    lam_a: np.ndarray
+    lam_b: np.ndarray
+    bracket: tuple[float, float]
+    unstable_change: tuple[int, int]
+
+
 def _segment_distance(y: np.ndarray, ya: np.ndarray, yb: np.ndarray) -> float:
     d = yb - ya
     dd = float(d @ d)
@@ -588,26 +638,69 @@ class _Analysis:
                 self.ev_values[i, j] = float(e.fn(x.copy(), p.copy()))
 
     # -- helpers
-    def _point(self, kind, i, y, converged, data=None) -> SpecialPoint:
+    def _point(self, kind, i, y, converged, data=None, sub=None) -> SpecialPoint:
         ev, run = self.ev, self.run
         x, p = ev.x_of(y), ev.p_of(y)
         lam = _eigenvalues(ev.A(x, p), self.settings) if self.settings.compute_eigenvalues else []
+        bracket = (float(run.s[i]), float(run.s[i + 1]))
+        change = (int(self.nu[i]), int(self.nu[i + 1]))
+        if sub is not None:  # a part of the step bracket (several Hopf crossings in one step)
+            bracket, change = sub.bracket, sub.unstable_change
         return SpecialPoint(
             kind=kind,
             index=i,
             x=x,
             p=p,
             converged=bool(converged),
-            bracket=(float(run.s[i]), float(run.s[i + 1])),
-            unstable_change=(int(self.nu[i]), int(self.nu[i + 1])),
+            bracket=bracket,
+            unstable_change=change,
             eigenvalues=lam,
             data=data or {},
         )
 
-    def _chord_point(self, i: int, theta: float) -> np.ndarray:
-        ya, yb = self.run.ys[i], self.run.ys[i + 1]
+    def _chord_point(self, i: int, theta: float, sub: _SubBracket | None = None) -> np.ndarray:
+        ya, yb = (self.run.ys[i], self.run.ys[i + 1]) if sub is None else (sub.ya, sub.yb)
         y = point_on_chord(self.ev.residual, self.ev.jacobian, ya, yb, theta, self.settings)
         return ya + theta * (yb - ya) if y is None else y
+
+    def _hopf_brackets(self, i: int) -> list[_SubBracket]:
+        """The parts of step ``i`` that each hold one Hopf crossing.
+
+        Normally the step itself (the sign of the bialternate test changes once). When the
+        complex pairs, matched between the two ends, show more crossings of the imaginary
+        axis than that sign change accounts for (two pairs crossing in one step change the
+        unstable count by 4 or by 0 and leave the sign unchanged), the step is bisected on
+        curve points along its chord until each part holds at most one crossing.
+        """
+        s, run, ev = self.settings, self.run, self.ev
+        ya, yb = run.ys[i], run.ys[i + 1]
+        a = _SubBracket(ya, yb, self.lam[i], self.lam[i + 1], (run.s[i], run.s[i + 1]),
+                        (int(self.nu[i]), int(self.nu[i + 1])))  # fmt: skip
+        out: list[_SubBracket] = []
+        stack = [(a, 0)]
+        while stack:
+            br, depth = stack.pop()
+            crossings = _pair_crossings(br.lam_a, br.lam_b, s)
+            changes = _hopf_test(br.lam_a, s) * _hopf_test(br.lam_b, s) < 0
+            if crossings <= 1 or depth >= _MAX_HOPF_BISECTIONS:
+                if changes or crossings == 1:
+                    out.append(br)
+                continue
+            y_mid = point_on_chord(ev.residual, ev.jacobian, br.ya, br.yb, 0.5, s)
+            if y_mid is None:
+                out.append(br)
+                continue
+            lam_mid = _eigenvalues(ev.A(ev.x_of(y_mid), ev.p_of(y_mid)), s)
+            nu_mid = _unstable_count(lam_mid, s)
+            s_mid = 0.5 * (br.bracket[0] + br.bracket[1])
+            left = _SubBracket(br.ya, y_mid, br.lam_a, lam_mid, (br.bracket[0], s_mid),
+                               (br.unstable_change[0], nu_mid))  # fmt: skip
+            right = _SubBracket(y_mid, br.yb, lam_mid, br.lam_b, (s_mid, br.bracket[1]),
+                                (nu_mid, br.unstable_change[1]))  # fmt: skip
+            stack.extend([(right, depth + 1), (left, depth + 1)])
+        if len(out) > 1 or (out and out[0].ya is not ya):
+            logger.info("step %d holds %d Hopf crossings: located on sub-brackets", i, len(out))
+        return out
 
     def special_points(self) -> list[SpecialPoint]:
         s, run, ev = self.settings, self.run, self.ev
@@ -621,14 +714,19 @@ class _Analysis:
                 found.append(self._bp(i))
             if s.detect_folds and tp[i] * tp[i + 1] < 0:
                 found.append(self._fold(i))
-            if (
-                s.detect_hopf
-                and s.compute_eigenvalues
-                and self.hb_test[i] * self.hb_test[i + 1] < 0
-            ):
-                hb = self._hopf(i)
-                if hb is not None:
-                    found.append(hb)
+            if s.detect_hopf and s.compute_eigenvalues:
+                if self.hb_test[i] * self.hb_test[i + 1] < 0 and (
+                    _pair_crossings(self.lam[i], self.lam[i + 1], s) <= 1
+                ):
+                    hb = self._hopf(i)  # the ordinary case: one crossing in the step
+                    if hb is not None:
+                        found.append(hb)
+                elif _pair_crossings(self.lam[i], self.lam[i + 1], s) >= 1:
+                    for sub in self._hopf_brackets(i):
+                        if _hopf_test(sub.lam_a, s) * _hopf_test(sub.lam_b, s) < 0:
+                            hb = self._hopf(i, sub)
+                            if hb is not None:
+                                found.append(hb)
             for j, e in enumerate(self.events):
                 fa, fb = self.ev_values[i, j], self.ev_values[i + 1, j]
                 if fa * fb < 0 or (fb == 0.0 and fa != 0.0):
@@ -682,9 +780,10 @@ class _Analysis:
             y, conv = y0, False
         return self._point("BP", i, y, conv, data)
 
-    def _hopf(self, i: int) -> SpecialPoint | None:
+    def _hopf(self, i: int, sub: _SubBracket | None = None) -> SpecialPoint | None:
         ev, run, s = self.ev, self.run, self.settings
-        lam_a, lam_b = self.lam[i], self.lam[i + 1]
+        lam_a, lam_b = (self.lam[i], self.lam[i + 1]) if sub is None else (sub.lam_a, sub.lam_b)
+        ya_, yb_ = (run.ys[i], run.ys[i + 1]) if sub is None else (sub.ya, sub.yb)
         scale = max(1.0, float(np.nanmax(np.abs(np.concatenate([lam_a, lam_b])))))
         mca, mra = _nearest_pair_distance(lam_a, scale)
         mcb, mrb = _nearest_pair_distance(lam_b, scale)
@@ -693,18 +792,23 @@ class _Analysis:
                 "neutral saddle between points %d and %d (no complex pair): not HB", i, i + 1
             )
             return None
-        # Seed: interpolate the real part of the complex pair closest to the axis.
-        end = i if mca <= mcb else i + 1
-        _, pairs = _split_spectrum(self.lam[end])
+        # Seed: interpolate the real part of the matched pair that crosses the axis, or
+        # of the complex pair closest to it.
+        crossing = _matched_crossing(lam_a, lam_b)
+        first = mca <= mcb
+        _, pairs = _split_spectrum(lam_a if first else lam_b)
         mu = pairs[np.argmin(np.abs(pairs.real))]
-        _, pairs_other = _split_spectrum(self.lam[i + 1 if end == i else i])
-        theta = 0.0 if end == i else 1.0
+        _, pairs_other = _split_spectrum(lam_b if first else lam_a)
+        theta = 0.0 if first else 1.0
         if pairs_other.size:
             mu_o = pairs_other[np.argmin(np.abs(pairs_other - mu))]
-            ra, rb = (mu.real, mu_o.real) if end == i else (mu_o.real, mu.real)
+            ra, rb = (mu.real, mu_o.real) if first else (mu_o.real, mu.real)
             if ra * rb < 0:
                 theta = _interp_theta(ra, rb)
-        y0 = self._chord_point(i, theta)
+        if crossing is not None:
+            mu = crossing[0] if first else crossing[1]
+            theta = _interp_theta(crossing[0].real, crossing[1].real)
+        y0 = self._chord_point(i, theta, sub)
         x0, p0 = ev.x_of(y0), ev.p_of(y0)
         A0 = ev.A(x0, p0)
         if ev.n <= s.dense_eig_max_n:
@@ -716,7 +820,7 @@ class _Analysis:
         if omega0 <= 0.0:
             omega0 = abs(mu.imag)
         y, omega, q, conv = _locate_hopf(ev, y0, omega0, q0, s)
-        ok = conv and _in_bracket(y, run.ys[i], run.ys[i + 1])
+        ok = conv and _in_bracket(y, ya_, yb_)
         if ok and omega <= s.neutral_saddle_tol * scale:
             logger.info("Hopf refinement converged to ω = %g ≈ 0: a neutral saddle, not HB", omega)
             return None
@@ -732,20 +836,16 @@ class _Analysis:
         try:
             pvec = _hopf_adjoint(A, omega, q)
             data["pvec"] = pvec
-            data["l1"] = _first_lyapunov(ev, x, p, omega, q, pvec)
+            data["l1"] = float(first_lyapunov_coefficient(ev.prob, x, p, omega, q, pvec))
         except (RuntimeError, np.linalg.LinAlgError, ContinuationError) as exc:
             logger.info("Hopf normal form failed: %s", exc)
-        return self._point("HB", i, y, conv, data)
+        return self._point("HB", i, y, conv, data, sub)
 
 
 def _sparse_eig_near(A: Any, mu: complex) -> tuple[np.ndarray, np.ndarray]:
     """The eigenpair of a large sparse ``A`` nearest ``i Im(mu)`` (complex shift-invert)."""
     M = sp.csc_matrix(A).astype(complex)
     return spla.eigs(M, k=1, sigma=complex(0.0, abs(mu.imag)))
-
-
-def _first_lyapunov(ev: _Evaluator, x, p, omega, q, pvec) -> float:
-    return float(first_lyapunov_coefficient(ev.prob, x, p, omega, q, pvec))
 
 
 # -- public API -------------------------------------------------------------------------------
@@ -895,7 +995,8 @@ def _run(
         ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[0],
         stop=make_stop(y0), progress=cb, weights=weights,
     )  # fmt: skip
-    if len(directions) == 2 and first.status is not Status.CLOSED_LOOP and len(first) > 0:
+    closed_through_start = first.status is Status.CLOSED_LOOP and first.loop_index == 0
+    if len(directions) == 2 and not closed_through_start and len(first) > 0:
         second = continue_curve(
             ev.residual, ev.jacobian, y0, settings, tangent0=tangent0, direction=directions[1],
             stop=make_stop(y0), progress=cb, weights=weights,

@@ -218,6 +218,10 @@ class CurveRun:
         Seconds.
     start_index : int
         Index of the starting point in ``ys`` (non-zero after joining two runs).
+    loop_index : int
+        With ``Status.CLOSED_LOOP``: the index of the earlier point the curve returned to
+        (the last point repeats it; ``start_index`` when the curve closed through its start,
+        another index when it ran into a loop away from it); -1 otherwise.
     """
 
     ys: np.ndarray
@@ -231,6 +235,7 @@ class CurveRun:
     rejected_steps: int = 0
     wall_time: float = 0.0
     start_index: int = 0
+    loop_index: int = -1
 
     def __post_init__(self) -> None:
         for name in ("ys", "tangents", "s"):
@@ -253,6 +258,7 @@ class CurveRun:
             "rejected_steps": self.rejected_steps,
             "wall_time": self.wall_time,
             "start_index": self.start_index,
+            "loop_index": self.loop_index,
         }
 
 
@@ -280,8 +286,16 @@ def join_runs(backward: CurveRun, forward: CurveRun) -> CurveRun:
         status = forward.status
     elif Status.MAX_STEPS in (backward.status, forward.status):
         status = Status.MAX_STEPS
+    elif Status.CLOSED_LOOP in (backward.status, forward.status):
+        status = Status.CLOSED_LOOP  # one end ran into a loop away from the start
     else:
         status = forward.status
+    nb = len(backward)
+    loop_index = -1
+    if forward.status is Status.CLOSED_LOOP and forward.loop_index >= 0:
+        loop_index = nb - 1 + forward.loop_index
+    elif backward.status is Status.CLOSED_LOOP and backward.loop_index >= 0:
+        loop_index = nb - 1 - backward.loop_index
     message = f"backward end: {backward.message}; forward end: {forward.message}"
     return CurveRun(
         ys=ys,
@@ -295,6 +309,7 @@ def join_runs(backward: CurveRun, forward: CurveRun) -> CurveRun:
         rejected_steps=backward.rejected_steps + forward.rejected_steps,
         wall_time=backward.wall_time + forward.wall_time,
         start_index=len(backward) - 1,
+        loop_index=loop_index,
     )
 
 
@@ -467,7 +482,7 @@ def continue_curve(
     rejected = 0
     tol, max_iter = settings.newton_tol, settings.newton_max_iter
 
-    def finish(ys, ts, ss, status: Status, message: str) -> CurveRun:
+    def finish(ys, ts, ss, status: Status, message: str, loop_index: int = -1) -> CurveRun:
         shape = (0, N1)
         return CurveRun(
             ys=np.array(ys) if ys else np.empty(shape),
@@ -480,6 +495,7 @@ def continue_curve(
             newton_iterations=counters.newton_iterations,
             rejected_steps=rejected,
             wall_time=time.perf_counter() - t_start,
+            loop_index=loop_index,
         )
 
     # Initial tangent and correction of the start point.
@@ -518,6 +534,8 @@ def continue_curve(
         return finish([], [], [], Status.NEWTON_FAILED, f"no tangent at the start point: {exc}")
     y = start.y
     ys, ts, ss = [y.copy()], [t.copy()], [0.0]
+    history = _History(y, t)
+    loop_index = -1
     y_first, t_first = y.copy(), t.copy()
     left_start = False
     ds = abs(settings.ds)
@@ -568,7 +586,21 @@ def continue_curve(
                 ys.append(y_first.copy())
                 ts.append(t_first.copy())
                 status, message = Status.CLOSED_LOOP, f"the curve closed after {len(ys) - 1} steps"
+                loop_index = 0
                 break
+        # Loop away from the start: the step passed by an earlier point with a parallel
+        # tangent (the curve ran into a closed loop it will now retrace).
+        k = history.returned_to(y, d, dd, t_new, w) if dd > 0 else -1
+        if k > 0:
+            ss.append(ss[-1] + _wnorm(ys[k] - y, w))
+            ys.append(ys[k].copy())
+            ts.append(ts[k].copy())
+            status, loop_index = Status.CLOSED_LOOP, k
+            message = (
+                f"the curve ran into a closed loop: after {len(ys) - 2} steps it returned to "
+                f"its point {k} (arclength {ss[k]:.6g}), which it would retrace"
+            )
+            break
         if not left_start and _wnorm(y_new - y_first, w) > 2.0 * ds:
             left_start = True
         ended = stop(y_new) if stop is not None else None
@@ -591,12 +623,57 @@ def continue_curve(
         ss.append(ss[-1] + np.sqrt(dd))
         ys.append(y_new.copy())
         ts.append(t_new.copy())
+        history.append(y_new, t_new)
         if progress is not None:
             progress(len(ys) - 1, y_new)
         y, t = y_new, t_new
         if res.iterations <= max(2, max_iter // 3):
             ds = min(ds * settings.step_increase, settings.ds_max)
-    return finish(ys, ts, ss, status, message)
+    return finish(ys, ts, ss, status, message, loop_index)
+
+
+class _History:
+    """The accepted points and tangents of a run in growing arrays, for the return test."""
+
+    def __init__(self, y: np.ndarray, t: np.ndarray) -> None:
+        self.Y = np.empty((64, y.size))
+        self.T = np.empty((64, y.size))
+        self.k = 0
+        self.append(y, t)
+
+    def append(self, y: np.ndarray, t: np.ndarray) -> None:
+        if self.k == self.Y.shape[0]:
+            self.Y = np.vstack([self.Y, np.empty_like(self.Y)])
+            self.T = np.vstack([self.T, np.empty_like(self.T)])
+        self.Y[self.k] = y
+        self.T[self.k] = t
+        self.k += 1
+
+    def returned_to(
+        self, y: np.ndarray, d: np.ndarray, dd: float, t_new: np.ndarray, w: np.ndarray
+    ) -> int:
+        """Index of an earlier point (not the start) the step ``y -> y + d`` passes by, or -1.
+
+        Passing by means: the point lies within a quarter of the step length of the step's
+        chord, between its ends, the new tangent is parallel to the point's (cos > 0.9: not
+        the other side of a hairpin) and the curve went farther than two step lengths from
+        the point after it (not the neighbours of the step itself).
+        """
+        if self.k < 4:
+            return -1
+        Y, T = self.Y[1 : self.k - 1], self.T[1 : self.k - 1]  # neither the start nor y
+        rel = Y - y
+        tau = (rel * w) @ d / dd
+        foot = rel - tau[:, None] * d[None, :]
+        dist = np.sqrt(np.sum(w * foot * foot, axis=1))
+        step = np.sqrt(dd)
+        near = (tau >= 0.0) & (tau <= 1.0) & (dist <= 0.25 * step) & ((T * w) @ t_new > 0.9)
+        for j in np.flatnonzero(near)[np.argsort(dist[near])]:
+            later = self.Y[j + 2 : self.k]
+            gone = np.sqrt(np.max(np.sum(w * (later - Y[j]) ** 2, axis=1)))
+            if gone > 2.0 * step:
+                return int(j) + 1
+        return -1
 
 
 def _land(

@@ -47,7 +47,14 @@ class Settings:
     neutral_saddle_tol: float = 1e-8
     """|Im λ| below this (relative) counts a pair as real: a neutral saddle, not a Hopf point."""
     stability_tol: float = 1e-10
-    """An eigenvalue counts as unstable when ``Re λ > stability_tol * max(1, max|λ|)``."""
+    """An eigenvalue counts as unstable when ``Re λ > stability_tol * max(1, max|λ|)``.
+
+    The threshold is relative to the spectral radius because the computed eigenvalues carry
+    an absolute error of about ``eps * max|λ|``; it must stay far above that error and far
+    below the smallest growth rate that matters. With the default, a stiff field with
+    ``max|λ| ~ 3e3`` (the UAV model) counts every real part above 3e-7 as unstable, so a
+    real eigenvalue of +5e-5 next to a fold is counted (tested), while the LAPACK error
+    (~7e-13 there) cannot be. Raise it only for fields known to less than that accuracy."""
     dense_eig_max_n: int = 200
     """Up to this state dimension all eigenvalues are computed densely (even for a sparse
     Jacobian); above it only the ``n_sparse_eigs`` rightmost ones, with ARPACK."""
