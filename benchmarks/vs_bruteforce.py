@@ -35,9 +35,10 @@ issue 7; the agreement over outcomes is printed as well.
     the steering applied (below the slowest equilibrium with no other information the thrust
     wins: up). The run then goes from V_init in that direction: a stable cycle whose speed band
     it enters, or the first stable equilibrium, is its attractor; a saddle blocks it; unstable
-    equilibria are passed. Outcome without an attractor: ``stopped`` going down, ``ground-loop``
-    going up (the turn tightens with speed until it departs laterally before the blocking
-    saddle). A cell whose V_init lies inside a stable cycle's band ends on the cycle.
+    equilibria are passed. Outcome without an attractor: ``ground-loop`` going up (the turn
+    tightens with speed until it departs laterally before the blocking saddle) or going down
+    through an unstable equilibrium (its oscillatory instability throws the run off), else
+    ``stopped``. A cell whose V_init lies inside a stable cycle's band ends on the cycle.
     ``liftoff`` replaces the attractor when the attractor itself or an equilibrium passed on the
     way has a tyre load below the simulator's lift-off load (the steady turn is reached with a
     wheel in the air).
@@ -47,23 +48,35 @@ issue 7; the agreement over outcomes is printed as well.
     (0.5 m/s) the diagram is cut; where the three outcomes without an attractor alternate
     (chaotic spins that come to rest or not) the diagram does not say which one happens.
 
-(b) **Brute-force map**: one reduced-model run per cell (Radau, rtol 1e-8), each until it settles
+(b) **Brute-force map**: one reduced-model run per cell (``--method`` LSODA, rtol 1e-8: the
+    fastest of the simulator's stiff integrators here, 1.3-3× less CPU than Radau with the same
+    ends on the cells compared), each until it settles
     (steady or periodic over ``--window`` s, ``stop_when_settled``) or ``--t-end``, in a process
-    pool over ``--jobs`` cores. The stop floor of the runs is lowered from the simulator's
-    0.5 m/s to ``--stop-speed`` (0.02 m/s): at large θ_l a run from high speed can brake hard,
-    dip below 0.5 m/s for a moment and be accelerated again by the thrust onto a slow branch.
+    pool over ``--jobs`` cores. A run is integrated in pieces of 100 s, each continued from the
+    end of the one before, and ends after a piece in which |β| passed 90° (``ground-loop``: the
+    aircraft spun; like a lift-off, which the simulator ends after 0.5 s, the motion has left the
+    taxiing regime; the E2 ground loops at θ_l ≈ 0.33-0.4 rad repeat for 3000 s without
+    settling, at ~230 s of CPU each). The stop floor of the runs is lowered from the
+    simulator's 0.5 m/s to ``--stop-speed`` (0.05 m/s): at large θ_l a run from high speed can
+    brake hard, dip below 0.5 m/s for a moment and be accelerated again by the thrust onto a
+    slow branch (spec set: θ_l = 0.77 rad from 37 m/s dips to 0.08 m/s and settles on L4).
     A steady end is attributed to the stable equilibrium of the diagram at θ_l within
     2 % + 0.2 m/s of its speed (else ``steady-other``), a periodic end whose mean speed lies in a
-    stable cycle's band to that cycle (else ``periodic-other``); a run that did not settle is
-    ``ground-loop`` when its sideslip passed 90° after the step, else ``transient``; a run ended
-    by the simulator has its status as outcome (``liftoff``, ``stopped``, ``rollover``,
-    ``diverged``; ``failed`` for a solver failure).
+    stable cycle's band to that cycle (else ``periodic-other``); a run that did not settle by
+    ``--t-end`` is attributed to a stable equilibrium when its whole last window lies within the
+    same band of it (a slow speed mode, not settled to the classifier's 1e-5 tolerance), else it
+    is ``transient``; a run ended
+    by the simulator has its status as outcome (``liftoff``, ``stopped`` - ``ground-loop`` if it
+    spun before it came to rest -, ``rollover``, ``diverged``; ``failed`` for a solver failure).
 
 Cache: the runs are stored in ``benchmarks/results/bruteforce_<key>.json`` (key: a hash of the
-parameter file's bytes, V0, the grid and the run settings) with the measured wall time, the
-number of processes and the machine load. ``--reuse`` loads them instead of running (for work on
-the rule); the output then says so and prints the recorded wall time instead of a speed-up
-line. Without ``--reuse`` every run is fresh (and the cache is rewritten).
+parameter file's bytes, V0, the grid and the run settings; the reduced model's source hash is
+recorded and checked) with the measured wall time, the number of processes and the machine
+load; every 10 runs a ``.partial.json`` checkpoint is written (the cells are run in a fixed
+shuffled order, so a stopped run leaves a sample of the whole grid). ``--reuse`` loads the
+complete cache, else the checkpoint, instead of running (for work on the rule); the output then
+says so and prints the recorded wall time instead of a speed-up line. Without ``--reuse`` every
+run is fresh (and the cache is rewritten).
 
 Printed: both wall times with the load, their ratio, both maps as character grids, the
 disagreements with the run's end; last line ``speed-up: X, agreement: Y %``.
@@ -419,6 +432,7 @@ def predict(
         seq.sort(key=lambda s: -s[0])
     way = "up" if sgn > 0 else "down"
     low_load = None
+    passed = None  # the first unstable (oscillatory) equilibrium passed on the way
     for _, obj in seq:
         if isinstance(obj, str):
             return (obj, f"{way} to the stable cycle band") if low_load is None else low_load
@@ -429,12 +443,17 @@ def predict(
             return (obj.label, f"{way} to {obj.label} at {obj.V:.4g} m/s") if low_load is None \
                 else low_load  # fmt: skip
         if obj.kind == "saddle":
-            return "ground-loop" if sgn > 0 else "stopped", \
+            return "ground-loop" if sgn > 0 or passed else "stopped", \
                 f"{way}: blocked by the saddle {obj.label} at {obj.V:.4g} m/s"  # fmt: skip
+        passed = passed or obj
     if low_load is not None:
         return low_load
-    return ("ground-loop", "up: no stable object above") if sgn > 0 else \
-        ("stopped", "down: no stable object above the floor")  # fmt: skip
+    if sgn > 0:
+        return "ground-loop", "up: no stable object above"
+    if passed is not None:
+        return "ground-loop", (f"down: no stable object above the floor; passes the unstable "
+                               f"{passed.label} at {passed.V:.4g} m/s")  # fmt: skip
+    return "stopped", "down: no stable object above the floor"
 
 
 def initial_speed_change(model: GroundModel, theta: float, V_init: float) -> float:
@@ -490,14 +509,14 @@ def _state_at_end(ts: Any) -> np.ndarray:
 def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     """One time run (process-pool worker): plain data of how it ended.
 
-    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed)``. The run is
+    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed, method)``. The run is
     integrated in pieces of :data:`PIECE` seconds, each continued from the last state of the one
     before; it ends when the simulator ends a piece (settled, or a failure status), at
     ``t_end``, or with the status ``ground-loop`` after a piece in which |β| exceeded
     :data:`GROUND_LOOP_BETA` (the aircraft spun: like a lift-off, the motion has left the
     taxiing regime the map is about).
     """
-    params, V0, theta, V_init, t_end, window, t_step, stop_speed = job
+    params, V0, theta, V_init, t_end, window, t_step, stop_speed, method = job
     t0 = time.perf_counter()
     model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
     x = straight_run_initial_state(model, V_init)
@@ -506,8 +525,8 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     t_a, beta_max, V_min, status = 0.0, 0.0, math.inf, None
     while True:
         t_b = min(t_a + PIECE, t_end)
-        ts = simulate(model, x, t_b, steer, t_start=t_a, sample_period=0.1, limits=limits,
-                      stop_when_settled=True, settle_window=window)  # fmt: skip
+        ts = simulate(model, x, t_b, steer, t_start=t_a, method=method, sample_period=0.1,
+                      limits=limits, stop_when_settled=True, settle_window=window)  # fmt: skip
         after = ts.t >= t_step
         if after.any():
             beta_max = max(beta_max, float(np.abs(ts.channel("beta")[after]).max()))
@@ -533,7 +552,7 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     elif ts.success:
         oc = classify(ts, window=min(window, max(ts.t[-1] - max(t_a, t_step), 1e-3)))
         out.update(kind=str(oc.kind), V_mean=float(oc.mean.get("V", math.nan)),
-                   message=oc.message)  # fmt: skip
+                   V_spread=float(oc.spread.get("V", math.nan)), message=oc.message)  # fmt: skip
     else:
         out.update(kind="failed", V_mean=math.nan, message=ts.message)
     out["wall_time"] = time.perf_counter() - t0
@@ -558,7 +577,15 @@ def brute_outcome(diagram: Diagram, run: dict[str, Any]) -> str:
             if any(lo - 0.2 <= V <= hi + 0.2 for lo, hi in b.at(theta)):
                 return b.label
         return "periodic-other"
-    return "ground-loop" if run.get("beta_max", 0.0) > GROUND_LOOP_BETA else "transient"
+    if run.get("beta_max", 0.0) > GROUND_LOOP_BETA:
+        return "ground-loop"
+    # not settled to the classifier's 1e-5 tolerance by t_end, but ending (over the whole last
+    # window) within the attribution band of a stable equilibrium: the slow speed mode on L6 of
+    # E2 takes longer than 3000 s to settle that far
+    V, spread = run["V_final"], run.get("V_spread", 0.0)
+    near = [(abs(e.V - V), e.label) for e in diagram.equilibria(theta) if e.kind == "stable"]
+    near = [n for n in near if n[0] + spread <= 0.02 * V + 0.2]
+    return min(near)[1] if near else "transient"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -612,7 +639,8 @@ def brute_force(
         for k in order:
             i, j = cells[k]
             job = (params, V0, float(thetas[i]), float(V_inits[j]), settings["t_end"],
-                   settings["window"], settings["t_step"], settings["stop_speed"])  # fmt: skip
+                   settings["window"], settings["t_step"], settings["stop_speed"],
+                   settings["method"])  # fmt: skip
             futures[pool.submit(run_cell, job)] = (i, j)
         for n, fut in enumerate(as_completed(futures), start=1):
             r = runs[futures[fut]] = fut.result()
@@ -662,6 +690,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--stop-speed", type=float, default=0.05,
                     help="a run ends as 'stopped' below this speed [m/s]")  # fmt: skip
     ap.add_argument("--window", type=float, default=60.0, help="settle window [s]")
+    ap.add_argument("--method", default="LSODA", choices=("LSODA", "Radau", "BDF"),
+                    help="stiff integrator of the runs")  # fmt: skip
     ap.add_argument("--t-step", type=float, default=1.0, help="time of the steering step [s]")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                     help="processes of the brute-force pool")  # fmt: skip
@@ -689,7 +719,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     V_inits = np.linspace(args.v_min, args.v_max, n_v)
     cells = [(i, j) for i in range(n_theta) for j in range(n_v)]
     settings = {"t_end": args.t_end, "window": args.window, "t_step": args.t_step,
-                "stop_speed": args.stop_speed}  # fmt: skip
+                "stop_speed": args.stop_speed, "method": args.method}  # fmt: skip
     key = cache_key(param_path.read_bytes(), V0, thetas, V_inits, settings)
     cache = args.cache_dir / f"bruteforce_{key}.json"
     src = _model_source_hash()
@@ -768,7 +798,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ends = Counter(r["status"] if r["status"] != "completed" else r["kind"]
                    for r in runs.values())  # fmt: skip
     print(f"\n(b) brute-force map: {t_brute:.2f} s ({note}; t_end {args.t_end:g} s, settle "
-          f"window {args.window:g} s, stop speed {args.stop_speed:g} m/s); run ends: "
+          f"window {args.window:g} s, stop speed {args.stop_speed:g} m/s, {args.method}); "
+          "run ends: "
           + ", ".join(f"{k} {v}" for k, v in sorted(ends.items())))  # fmt: skip
     sims = sorted(r["t_final"] for r in runs.values())
     walls = sorted(r["wall_time"] for r in runs.values())

@@ -38,9 +38,9 @@ def test_vs_bruteforce_tiny_grid_map_agrees_with_runs_on_decided_cells(
 
     The reference is the brute-force side itself (an independent method: time runs of the
     reduced model). The runs are short (at most 1000 s simulated; near V0 the fast branch's
-    speed mode settles in 450-750 s), so only the cells whose run *decided* (settled on an attractor of the
-    diagram, or ended by a status such as lift-off) are compared, and on those the map must
-    give the same final attractor. Not timed: the speed-up is not asserted.
+    speed mode settles in 450-750 s), so only the cells whose run *decided* (settled on an
+    attractor of the diagram, or ended by a status such as lift-off) are compared, and on
+    those the map must give the same final attractor. Not timed: the speed-up is not asserted.
     """
     vs = _load("vs_bruteforce")
     summary = tmp_path / "summary.json"
@@ -119,12 +119,14 @@ def test_vs_bruteforce_rule_on_a_constructed_diagram() -> None:
     two = (d.curves[0], d.curves[2], u2)
     d5 = vs.Diagram(two, (), (), 0.0, 0.5)
     assert vs.predict(d5, 0.5, 25.0, up)[0] == "F"
-    assert vs.predict(d5, 0.5, 25.0, down)[0] == "stopped"
+    assert vs.predict(d5, 0.5, 25.0, down)[0] == "ground-loop"  # down through U: thrown off
     calls = []
     vs.predict(d5, 0.5, 50.0, lambda: calls.append(1) or 1.0)
     assert calls == []  # with a stable neighbour the right-hand side is not evaluated
     d3 = vs.Diagram(d.curves[:3], (), (), 0.0, 0.5)  # without W
-    assert vs.predict(d3, 0.5, 35.0, up)[0] == "stopped"  # down with nothing stable below
+    assert vs.predict(d3, 0.5, 35.0, up)[0] == "ground-loop"  # down, through U, nothing below
+    d6 = vs.Diagram(d.curves[:2], (), (), 0.0, 0.5)  # F and the saddle S only
+    assert vs.predict(d6, 0.5, 30.0, up)[0] == "stopped"  # down, nothing on the way
     assert vs.predict(d3, 0.5, 5.0, down)[0] == "ground-loop"  # up, through U, blocked by S
     # lift-off: the attractor reached has a tyre load below the simulator's threshold
     low = vs.Curve(d.curves[3].theta, d.curves[3].V, d.curves[3].n_unstable, ("W", "W"),
@@ -139,9 +141,18 @@ def test_vs_bruteforce_rule_on_a_constructed_diagram() -> None:
     assert vs.brute_outcome(d, {**run, "V_final": 40.0}) == "steady-other"  # a saddle
     per = {"theta": 0.5, "status": "completed", "kind": "periodic", "V_mean": 28.0}
     assert vs.brute_outcome(d, per) == "C"
-    tr = {"theta": 0.5, "status": "completed", "kind": "transient", "beta_max": 3.0}
+    tr = {"theta": 0.5, "status": "completed", "kind": "transient", "beta_max": 3.0,
+          "V_final": 50.0, "V_spread": 0.1}  # fmt: skip
     assert vs.brute_outcome(d, tr) == "ground-loop"
     assert vs.brute_outcome(d, {**tr, "beta_max": 0.1}) == "transient"
+    # not settled, but the whole last window within 2 % + 0.2 m/s of F (65 m/s): F
+    assert vs.brute_outcome(d, {**tr, "beta_max": 0.1, "V_final": 65.3}) == "F"
+    assert vs.brute_outcome(d, {**tr, "beta_max": 0.1, "V_final": 65.3, "V_spread": 2.0}) == (
+        "transient"
+    )
+    stop = {"theta": 0.5, "status": "stopped", "beta_max": 3.0}
+    assert vs.brute_outcome(d, stop) == "ground-loop"  # it spun, then came to rest
+    assert vs.brute_outcome(d, {**stop, "beta_max": 0.2}) == "stopped"
     assert vs.brute_outcome(d, {"theta": 0.5, "status": "liftoff"}) == "liftoff"
     assert vs.brute_outcome(d, {"theta": 0.5, "status": "solver_failed"}) == "failed"
 
