@@ -175,3 +175,81 @@ def test_solver_failure_is_a_status_with_data(params):
     assert ts.status is RunStatus.SOLVER_FAILED
     assert "SolverError" in ts.message and "settling" in ts.message
     assert len(ts) > 10 and np.all(np.isfinite(ts.V))
+
+
+# ---------------------------------------------------------------------------------------------
+# The kick hook (reduced_model.Pulse) and the start on a reduced state
+# ---------------------------------------------------------------------------------------------
+def test_pulse_impulse_free_flight_like(params):
+    """Lateral tyre curves scaled by 1e-4 at 10 m/s (nothing resists a lateral kick but the
+    small aerodynamic damping): a 0.2-s half-sine yaw moment changes r by impulse / I_z and a
+    side force changes v by impulse / m. Both models agree to 1e-3 at the end of the pulse
+    (measured 5.3e-4 and 5.4e-4 at h = 5 ms), and each is within 5e-3 of the closed form (the
+    aerodynamic yaw damping and the yaw-sideslip coupling over the pulse: measured 1.3e-3 /
+    0.9e-3 reduced, 1.8e-3 / 1.4e-3 multibody). The loads are off while the trim settles: the
+    kicked and the undisturbed runs start from the same state."""
+    from multibody import SolverSettings, TrimSettings
+    from reduced_model import Pulse
+    from reduced_model.simulate import simulate_test_point
+
+    free = {"tyre_n_kf": 1e-4 * params.tyre_n_kf, "tyre_m_kf": 1e-4 * params.tyre_m_kf}
+    p = params.replace(V0=10.0, **free)
+    tp = TestPoint(10.0, 10.0, 0.0, 0.0)
+    solver = SolverSettings(step=0.005, sample_period=0.005)
+    trim = TrimSettings(duration=10.0)  # a short straight trim: it only sets the thrust
+    for pulse, chan, ref_change in (
+        (Pulse(0.5, 0.2, yaw_moment=0.05 * p.Iz), "r", 0.05 * 0.4 / math.pi),
+        (Pulse(0.5, 0.2, side_force=0.05 * p.mass), "v", 0.05 * 0.4 / math.pi),
+    ):
+        opts = {"solver": solver, "trim": trim, "early_stop": False}
+        kicked = simulate(p, tp, 0.8, disturbance=pulse, **opts)
+        ref = simulate(p, tp, 0.8, **opts)
+        assert kicked.metadata["disturbance"] == pulse.to_dict()
+        i = int(np.argmin(np.abs(kicked.t - pulse.t_end)))
+        assert kicked.t[i] == pytest.approx(pulse.t_end, abs=1e-9)
+        for c in ("u", "v", "r", "phi", "s_n"):
+            assert kicked.channel(c)[0] == ref.channel(c)[0]
+        d_mb = kicked.channel(chan)[i] - ref.channel(chan)[i]
+        te = np.array([0.0, pulse.t_start, pulse.t_end, 0.8])
+        kr = simulate_test_point(p, tp, 0.8, disturbance=pulse, t_eval=te)
+        rr = simulate_test_point(p, tp, 0.8, t_eval=te)
+        d_red = kr.channel(chan)[2] - rr.channel(chan)[2]
+        assert d_mb == pytest.approx(d_red, rel=1e-3)
+        assert d_red == pytest.approx(ref_change, rel=5e-3)
+        assert d_mb == pytest.approx(ref_change, rel=5e-3)
+
+
+def test_start_on_a_reduced_turn_and_kick_it(params):
+    """``initial_state`` assembles the multibody model in a reduced equilibrium (the first
+    sample is that state to round-off) and it stays there to within the models' difference;
+    a yaw kick on that turn gives the same response in both models: kicked minus undisturbed
+    runs agree, relative to the response's peak, to 5e-3 in r, 1e-2 in V and 3e-2 in β
+    (measured 2.0e-3, 6.2e-3, 2.2e-2: the models' lateral dynamics differ by that much, see
+    the dominant-mode check's lateral mode; a wrong sign or size of the load would be O(1))."""
+    from reduced_model import REDUCED_STATES, Pulse
+    from reduced_model.simulate import simulate as simulate_reduced
+    from reduced_model.simulate import straight_run_initial_state
+
+    model = GroundModel(params.replace(V0=20.0))
+    theta = 0.02
+    eq = model.equilibrium(straight_run_initial_state(model, 20.0)[:12], steer_angle=theta)
+    assert eq.converged
+    x = np.asarray(eq.x)
+    tp = TestPoint(20.0, 20.0, theta, 1.0)
+    pulse = Pulse(1.0, 1.0, yaw_moment=0.01 * params.Iz)
+    km = simulate(params, tp, 15.0, early_stop=False, initial_state=x, disturbance=pulse)
+    rm = simulate(params, tp, 15.0, early_stop=False, initial_state=x)
+    chan = {"Z_g": "Z"}
+    start = np.array([rm.channel(chan.get(n, n))[0] for n in REDUCED_STATES])
+    np.testing.assert_allclose(start, x, rtol=1e-12, atol=1e-12)
+    assert np.all(rm.steer == theta)
+    assert rm.V[-1] == pytest.approx(math.hypot(x[0], x[1]), rel=5e-3)
+    x0 = np.concatenate([x, np.zeros(3)])
+    kr = simulate_reduced(model, x0, 15.0, theta, disturbance=pulse, sample_period=0.04)
+    rr = simulate_reduced(model, x0, 15.0, theta, sample_period=0.04)
+    n = min(len(kr), len(km))
+    np.testing.assert_allclose(km.t[:n], kr.t[:n], atol=1e-9)
+    for c, tol in (("r", 5e-3), ("V", 1e-2), ("beta", 3e-2)):
+        d_red = (kr.channel(c) - rr.channel(c))[:n]
+        d_mb = (km.channel(c) - rm.channel(c))[:n]
+        assert np.max(np.abs(d_mb - d_red)) <= tol * np.max(np.abs(d_red)), c

@@ -263,3 +263,84 @@ def test_wall_time_of_a_400_s_run():
     # Cost regression bound (measured ≈ 1–2 s on the 2-core CI machine, unloaded).
     assert wall < 30.0
     assert ts.work["nfev"] < 60_000
+
+
+# ---------------------------------------------------------------------------------------------
+# The kick hook (reduced_model.Pulse)
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"t_start": math.nan, "duration": 1.0}, "t_start"),
+        ({"t_start": 1.0, "duration": 0.0}, "duration"),
+        ({"t_start": 1.0, "duration": 2000.0}, "duration"),
+        ({"t_start": 1.0, "duration": 1.0, "yaw_moment": math.inf}, "yaw_moment"),
+        ({"t_start": 1.0, "duration": 1.0, "side_force": "5"}, "side_force"),
+        ({"t_start": True, "duration": 1.0}, "t_start"),
+    ],
+)
+def test_pulse_rejects_bad_fields(kwargs, field):
+    from reduced_model import ParameterError, Pulse
+
+    with pytest.raises(ParameterError, match=field) as err:
+        Pulse(**kwargs)
+    assert err.value.field == field
+
+
+def test_pulse_shape_and_impulse_closed_form():
+    from scipy.integrate import quad
+
+    from reduced_model import Pulse
+
+    p = Pulse(t_start=2.0, duration=0.8, yaw_moment=1500.0, side_force=-300.0)
+    assert p.breakpoints == (2.0, 2.8) and p.t_end == pytest.approx(2.8)
+    assert p.loads(1.99) == (0.0, 0.0) and p.loads(2.81) == (0.0, 0.0)
+    assert p.loads(2.4) == pytest.approx((-300.0, 1500.0))  # the half-sine's peak
+    # the impulse is the time integral of the loads: 2 d / pi times the peak
+    for k, peak in enumerate((-300.0, 1500.0)):
+        integral, _ = quad(lambda t, k=k: p.loads(t)[k], 0.0, 5.0, points=[2.0, 2.8])
+        assert p.impulse[k] == pytest.approx(integral, rel=1e-10)
+        assert p.impulse[k] == pytest.approx(2.0 * 0.8 / math.pi * peak, rel=1e-14)
+    np.testing.assert_allclose(p.shape(np.array([2.0, 2.2, 2.8])), [0.0, math.sqrt(0.5), 0.0],
+                               atol=1e-14)  # fmt: skip
+    assert p.to_dict()["kind"] == "half_sine"
+
+
+def test_kick_response_is_the_linear_response():
+    """A small kick on the straight-run equilibrium: kicked minus undisturbed run equals the
+    response of the linearised system x' = J x + b(t) (b = Y(t)/m on v', N(t)/I_z on r'),
+    integrated independently with the exact Jacobian; 1e-3 of the peak (the kick is small
+    enough that the quadratic terms stay below that)."""
+    from scipy.integrate import solve_ivp
+
+    from reduced_model import Pulse
+    from reduced_model.model import state_index
+
+    model = GroundModel(spec_parameters())  # V0 = 77 m/s: the straight run is an equilibrium
+    p = model.params
+    x0 = straight_run_initial_state(model, p.V0)
+    pulse = Pulse(t_start=0.5, duration=1.0, yaw_moment=1e-3 * p.Iz, side_force=5e-4 * p.mass)
+    te = np.linspace(0.0, 12.0, 241)
+    kicked = simulate(model, x0, 12.0, 0.0, disturbance=pulse, t_eval=te, rtol=1e-10)
+    ref = simulate(model, x0, 12.0, 0.0, t_eval=te, rtol=1e-10)
+    assert kicked.metadata["disturbance"] == pulse.to_dict() and ref.metadata["disturbance"] is None
+    J = model.jacobian_full(x0)
+    iv, ir = state_index("v", full=True), state_index("r", full=True)
+
+    def lin(t, dx):
+        Y, N = pulse.loads(t)
+        out = J @ dx
+        out[iv] += Y / p.mass
+        out[ir] += N / p.Iz
+        return out
+
+    sol = solve_ivp(lin, (0.0, 12.0), np.zeros(15), t_eval=te, rtol=1e-10, atol=1e-14,
+                    method="Radau", jac=lambda t, dx: J, max_step=0.05)  # fmt: skip
+    for name in ("v", "r", "psi", "Y"):
+        d = kicked.channel(name) - ref.channel(name)
+        dl = sol.y[state_index({"Y": "Y_g"}.get(name, name), full=True)]
+        assert np.max(np.abs(d)) > 0
+        np.testing.assert_allclose(d, dl, atol=1e-3 * np.max(np.abs(dl)))
+    # nothing happens before the pulse (the runs differ only by where the integrator restarts)
+    before = te < pulse.t_start
+    np.testing.assert_allclose(kicked.r[before], ref.r[before], rtol=0.0, atol=1e-15)
