@@ -1308,6 +1308,22 @@ def _robust_prediction(
     return pred, why
 
 
+def _theta_cap(reg: _Region) -> int:
+    """Points per steering angle of a region: two on the fast branch from the straight run
+    (A and B), one elsewhere (spread the points)."""
+    return 2 if reg.lo == 0.0 else 1
+
+
+def _per_theta(
+    chosen: Sequence[tuple[_Region, ValidationPoint, TimeSeries | None]], reg: _Region
+) -> dict[float, int]:
+    out: dict[float, int] = {}
+    for r, p, _ts in chosen:
+        if r.label == reg.label:
+            out[round(p.steer_angle, 9)] = out.get(round(p.steer_angle, 9), 0) + 1
+    return out
+
+
 _NAMES = "ABCDEFGH"
 MAX_REJECTED = 14
 """Rejected check runs after which a region stops being screened (it is then reported short)."""
@@ -1425,19 +1441,15 @@ def choose_test_points(
             k = need[reg.label] + 2 if need[reg.label] > 0 else 0
             take = []
             rest = []
-            per_th: dict[float, int] = {}
-            for _r, p, _ts in chosen:
-                if _r.label == reg.label:
-                    per_th[round(p.steer_angle, 9)] = per_th.get(round(p.steer_angle, 9), 0) + 1
+            per_th = _per_theta(chosen, reg)
             for c in pending[reg.label]:
-                # Spread the points of a region: a new θ before a second V_init at a used θ,
-                # except on the fast branch from the straight run, where two V_init share a θ
-                # as [Y21]'s A (75 m/s) and B (45 m/s).
+                # Spread the points of a region: no candidate at an angle that already has its
+                # points (one, or two on the fast branch from the straight run, where two
+                # V_init share a θ as [Y21]'s A at 75 m/s and B at 45 m/s). Several starts at
+                # one angle may be screened in the same round; acceptance keeps the cap.
                 key = round(c[0], 9)
-                cap = 2 if reg.lo == 0.0 else 1
-                if len(take) < k and per_th.get(key, 0) < cap:
+                if len(take) < k and per_th.get(key, 0) < _theta_cap(reg):
                     take.append(c)
-                    per_th[key] = per_th.get(key, 0) + 1
                 else:
                     rest.append(c)
             if len(take) < k:  # allow repeated θ when nothing else is left
@@ -1481,7 +1493,12 @@ def choose_test_points(
                     f"candidate {reg.label} theta = {vp.steer_angle:.5g} rad, V_init = "
                     f"{vp.V_init:.4g} m/s: {'accepted' if ok else 'rejected'} ({why})"
                 )
-            if ok and need[reg.label] > 0:
+            used = _per_theta(chosen, reg)
+            # a repeated angle only when no other angle of the region is left to try
+            capped = used.get(round(vp.steer_angle, 9), 0) >= _theta_cap(reg) and any(
+                used.get(round(c[0], 9), 0) < _theta_cap(reg) for c in pending[reg.label]
+            )
+            if ok and need[reg.label] > 0 and not capped:
                 chosen.append((reg, vp, ts))
                 need[reg.label] -= 1
             elif not ok:

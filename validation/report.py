@@ -386,6 +386,15 @@ def _markdown(result: ValidationResult, figures: dict[str, Path], rel: Path) -> 
     )
     for n in result.notes:
         L.append(f"- note: {n}")
+    L.append(
+        "\nEach run starts straight at V_init (thrust trimmed at V0), steps the steering at "
+        "t = 2 s and stops once settled. A run is steady when V, β and r vary (spread and "
+        "linear drift) by less than 2e-4 of their value over the last max(50 s, τ/2), τ being "
+        "the slowest time constant of the predicted turn (the mean is then within a tenth of "
+        "the speed tolerance of the limit); periodic when its last cycles repeat. The "
+        "multibody run may run to the larger of 1.25 × the reduced run's length + 30 s and "
+        "that length + 4 τ (it closes the gap to its own turn at the slow rate).\n"
+    )
     L.append("\n## Points\n")
     L.append(
         "| point | θ_l [rad] | V_init [m/s] | predicted | reduced run | multibody run | agrees |"

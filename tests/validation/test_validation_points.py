@@ -1,12 +1,15 @@
 """The A–H suite (issue 6): every chosen point's three witnesses agree on the default set.
 
 The steering study and the eight points are computed once per session (continuation, reduced
-check runs, multibody runs in two worker processes, ~2–3 minutes); each point is then a test
+check runs, multibody runs in two worker processes, ~3 minutes); each point is then a test
 with the tolerances of ``validation.harness.TOLERANCES`` (steady speed 0.5 %, yaw rate 1 %,
 sideslip 0.2°; cycle extremes 3 %, period 2 %; the attractor's kind and branch); the kicked
 steady turns' dominant modes (5 %) and the Hopf sign check are in the result's mode summary.
-The negative test breaks the multibody witness on purpose (lateral tyre curves scaled by 0.5
-through ``tyre_n_kf``/``tyre_m_kf``) and asserts that the agreement checks then fail.
+Every expected value comes from the study (the regions, the equilibria, V0), not from one
+parameter set. The negative test breaks the multibody witness on purpose (lateral tyre
+curves scaled by 0.5 through ``tyre_n_kf``/``tyre_m_kf``) and asserts that the agreement
+checks then fail. A stable cycle region is exercised on the spec set by
+``test_harness.py::test_cycle_region_gets_a_point_whose_runs_land_on_the_cycle`` (slow).
 """
 
 from __future__ import annotations
@@ -33,27 +36,57 @@ def _result(vr: H.ValidationResult, name: str) -> H.PointResult:
     pytest.fail(f"point {name} was not chosen: {list(vr.notes)}")
 
 
-def test_eight_points_cover_every_reachable_region(validation_result) -> None:
-    """Eight points; every region of the diagram has one, or the result says why it has none.
-
-    A region can be out of reach of the paper's manoeuvre (a straight run at V_init, then the
-    steering step) within the run budget: with the calibrated defaults the fast large-angle
-    branch L6 settles with a time constant of 200-500 s, and the stable cycles of HB1 live in
-    a ~1e-3 rad window where every turn-in brakes the aircraft to rest. Such a region must be
-    named in the notes (and the report), not silently skipped.
-    """
+def test_eight_points_cover_every_region(validation_result) -> None:
+    """Eight points; every steady-turn region of the diagram has one, the slow large-angle
+    branch included; a cycle region has one or the notes (and the report) say why not (the
+    calibrated default's stable cycles live in a ~1e-4 rad window where every turn-in brakes
+    the aircraft to rest)."""
     vr = validation_result
     assert [p.name for p in vr.points] == list(NAMES), vr.notes
-    regions = {r.label for r in H._regions(vr.study)}
+    regions = H._regions(vr.study)
     covered = {p.prediction.region for p in vr.points if p.prediction is not None}
-    missing = regions - covered
-    for label in missing:
-        assert any(f"region {label} " in n and "has no point" in n for n in vr.notes), vr.notes
-    # the fast branch from the straight run (as the paper's A and B) and at least one more
-    # stable steady-turn segment are always covered
-    steady = {r.label for r in H._regions(vr.study) if r.kind == "steady"}
-    assert len(covered & steady) >= 2, (covered, vr.notes)
-    assert vr.study.segments[0].label in covered
+    steady = {r.label for r in regions if r.kind == "steady"}
+    assert steady <= covered, (steady - covered, vr.notes)
+    for r in regions:
+        if r.label not in covered:
+            assert any(f"region {r.label} " in n and "has no point" in n for n in vr.notes)
+
+
+def test_fast_branch_holds_the_papers_A_and_B(validation_result) -> None:
+    """A and B share an angle on the fast branch from the straight run, as in [Y21]: A starts
+    just below the steady speed, B at the paper's 45 m/s of 77 (scaled with V0) and reaches
+    the branch by accelerating for several time constants of its speed mode."""
+    vr = validation_result
+    first = vr.study.segments[0].label
+    A, B = _result(vr, "A"), _result(vr, "B")
+    for r in (A, B):
+        assert r.point.prediction.region == first
+    assert A.point.steer_angle == B.point.steer_angle
+    V_eq = A.point.prediction.values["V"]
+    assert 0.95 * V_eq <= A.point.V_init < V_eq
+    assert B.point.V_init == pytest.approx(H.PAPER_B_RATIO * float(vr.study.V0))
+    # B's start is far below: the run is several speed-mode time constants long
+    tau = 1.0 / H.slowest_rate(B.point.prediction)
+    assert B.reduced_run.t[-1] > 4.0 * tau
+
+
+def test_slow_turns_are_judged_on_a_window_of_half_their_time_constant(validation_result) -> None:
+    """Points whose slowest mode decays slowly (the large-angle branch, tau of 200-1000 s) are
+    classified steady over at least 0.5 tau, in both runs, and the runs stopped on their own
+    before the longest allowed run (nothing cut short, nothing extrapolated)."""
+    slow = [
+        r
+        for r in validation_result.results
+        if r.point.prediction.kind == "steady"
+        and 0.5 / H.slowest_rate(r.point.prediction) > H.CLASSIFY_OPTIONS["window"]
+    ]
+    assert slow, "no point on a slow turn"
+    for r in slow:
+        tau = 1.0 / H.slowest_rate(r.point.prediction)
+        for o, ts in ((r.reduced, r.reduced_run), (r.multibody, r.multibody_run)):
+            assert str(o.kind) == "steady", o.message
+            assert o.window[1] - o.window[0] >= 0.5 * tau - 1.0
+            assert ts.t[-1] < H.DEFAULT_T_END
 
 
 @pytest.mark.parametrize("name", NAMES)
