@@ -392,10 +392,12 @@ def _cusp_system(case: Case, b: np.ndarray, c: np.ndarray):
     return G, split
 
 
-def refine_cusp(case: Case, P: Point, max_iter: int = 15) -> tuple[Point, int, float]:
+def refine_cusp(case: Case, P: Point, max_iter: int = 30) -> tuple[Point, int, float]:
     """Newton on :func:`_cusp_system` from the point ``P`` (either code's CP); returns the
     refined point, the number of iterations and the last relative correction. The Newton
-    matrix is a central difference of ``G`` (step 1e-6 of each unknown's scale)."""
+    matrix is a central difference of ``G`` (step 1e-6 of each unknown's scale); it stops when
+    the correction is below 1e-12 of the unknowns' scale (the rounding level of the difference
+    quotient for B in ``G``)."""
     n = case.x0.size
     p = np.array(case.p0, dtype=float)
     p[list(case.free)] = P.params
@@ -415,7 +417,7 @@ def refine_cusp(case: Case, P: Point, max_iter: int = 15) -> tuple[Point, int, f
         dz = np.linalg.solve(J, -g0)
         z = z + dz
         step = float(np.max(np.abs(dz))) / (1.0 + float(np.max(np.abs(z))))
-        if step < 1e-13:
+        if step < 1e-12:
             break
     return Point(P.kind, z[n:].copy(), z[:n].copy(), P.where), its, step
 

@@ -205,7 +205,7 @@ def test_vs_auto_cusp_refinement_converges_to_the_closed_form() -> None:
     # 2e-4 on the UAV model), not on the equilibrium manifold either
     start = vs.Point("CP", np.array([1e-4, -1e-4]), np.array([1.002, 5e-4]), "curve")
     R, its, last = vs.refine_cusp(case, start)
-    assert last < 1e-13 and its <= 15
+    assert last < 1e-12 and its <= 30
     np.testing.assert_allclose(R.x, [1.0, 0.0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(R.params, [0.0, 0.0], rtol=0, atol=1e-12)
     # the independent residual check agrees: on the equilibrium, singular, w.B(v, v) = 0
