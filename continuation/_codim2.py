@@ -754,7 +754,7 @@ def _continue(
     system.update(ys[0])
     infos: list[_PointInfo] = []
     for idx in range(k):
-        if idx:
+        if idx and not is_hopf:  # the Hopf curve's test functions do not use the borders
             system.update(ys[idx])
         infos.append(_point_info(system, ys[idx], settings))
     eig = np.array([inf.eig for inf in infos])

@@ -33,6 +33,7 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -229,6 +230,12 @@ def _split_spectrum(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return real, pairs
 
 
+@lru_cache(maxsize=32)
+def _upper(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(k, 1)``, cached (called for every branch point)."""
+    return np.triu_indices(k, 1)
+
+
 def _hopf_test(lam: np.ndarray, settings: Settings) -> float:
     """Sign of ``prod_{i<j} (λ_i + λ_j)`` (= sign of det of the bialternate product 2A⊙I).
 
@@ -241,7 +248,7 @@ def _hopf_test(lam: np.ndarray, settings: Settings) -> float:
     real, pairs = _split_spectrum(lam)
     finite = lam[np.isfinite(lam)]
     scale = max(1.0, float(np.max(np.abs(finite)))) if finite.size else 1.0
-    sums = (real[:, None] + real[None, :])[np.triu_indices(real.size, 1)]
+    sums = (real[:, None] + real[None, :])[_upper(real.size)]
     factors = np.concatenate([sums, pairs.real - settings.stability_tol * scale])
     if np.any(factors == 0.0):
         return 0.0

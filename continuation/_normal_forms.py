@@ -213,6 +213,35 @@ class MultilinearForms:
             col = [(fac * col[i + 1] - col[i]) / (fac - 1.0) for i in range(len(col) - 1)]
         return col[0] * float(np.prod(norms))
 
+    def jacobian_derivative(self, *dirs: np.ndarray) -> np.ndarray:
+        """The matrix ``d^j/dt1..dtj f_x(x + t1 d1 + ... + tj dj)`` along real ``dirs``.
+
+        Needs the problem's Jacobian. ``M_(j+1)(d1, ..., dj, v)`` is this matrix times ``v``
+        for every ``v`` at once (the same stencils and steps as :meth:`derivative`).
+        """
+        if self.prob.jac is None:
+            raise ContinuationError("jacobian_derivative needs the problem's Jacobian")
+        vecs = [np.asarray(d, dtype=float) for d in dirs]
+        if not vecs:
+            return self.A
+        norms = [float(np.linalg.norm(d)) for d in vecs]
+        n = self.x.size
+        if any(nm == 0.0 for nm in norms):
+            return np.zeros((n, n))
+        units = [d / nm for d, nm in zip(vecs, norms, strict=True)]
+        h = _step(len(units), self.scale, self.levels)
+        signs, weights = _signs(len(units))
+        col = []
+        for i in range(self.levels):
+            hi = h / 2.0**i
+            points = self.x + hi * (signs @ np.array(units))
+            stack = np.array([self._jac(xs) for xs in points])
+            col.append(np.tensordot(weights, stack, axes=1) / (2.0 * hi) ** len(units))
+        for level in range(1, self.levels):
+            fac = 4.0**level
+            col = [(fac * col[i + 1] - col[i]) / (fac - 1.0) for i in range(len(col) - 1)]
+        return col[0] * float(np.prod(norms))
+
     def derivative(self, *vectors: np.ndarray) -> np.ndarray:
         """The symmetric ``k``-linear form ``M_k(v1, ..., vk)`` for complex or real vectors.
 
@@ -422,6 +451,20 @@ def first_lyapunov_coefficient(
     F, A, q, pv = _hopf_setup(prob, x, p, omega, q, pvec, forms)
     n = A.shape[0]
     qb = np.conj(q)
+    if prob.jac is not None:
+        # With the Jacobian: B(q, .) and C(q, q, .) as matrices, from the derivatives of f_x
+        # along Re q and Im q (one set of stencils serves every product below).
+        a, b = q.real, q.imag
+        Bq = F.jacobian_derivative(a) + 1j * F.jacobian_derivative(b)
+        Cqq = (
+            F.jacobian_derivative(a, a)
+            - F.jacobian_derivative(b, b)
+            + 2j * F.jacobian_derivative(a, b)
+        )
+        h20 = np.linalg.solve(2j * omega * np.eye(n) - A, Bq @ q)
+        h11 = -np.linalg.solve(A, Bq @ qb)
+        g21 = _inner(pv, Cqq @ qb + 2.0 * (Bq @ h11) + np.conj(Bq) @ h20)
+        return float(g21.real / (2.0 * omega))
     h20 = np.linalg.solve(2j * omega * np.eye(n) - A, F.B(q, q))
     h11 = -np.linalg.solve(A, F.B(q, qb))
     g21 = _inner(pv, F.C(q, q, qb) + 2.0 * F.B(q, h11) + F.B(qb, h20))

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import logging
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -53,6 +52,9 @@ _MIN_TANGENT_COS = 0.9
 # A corrected point farther than this multiple of ds from its predictor is rejected
 # (the corrector left the neighbourhood of the predicted point: likely branch jumping).
 _MAX_CORRECTION = 0.5
+
+
+_GETRF, _GETRS = sla.get_lapack_funcs(("getrf", "getrs"), (np.zeros(1),))
 
 
 class SingularMatrixError(ArithmeticError):
@@ -94,11 +96,14 @@ class Factorization:
             M = np.asarray(M, dtype=float)
             if not np.all(np.isfinite(M)):
                 raise SingularMatrixError("matrix has non-finite entries")
-            with warnings.catch_warnings():
-                # LAPACK flags an exactly zero pivot with a LinAlgWarning; we raise instead.
-                warnings.simplefilter("ignore", sla.LinAlgWarning)
-                self._lu = sla.lu_factor(M, check_finite=False)
-            if np.any(np.diag(self._lu[0]) == 0.0):
+            # LAPACK getrf directly: the same factorisation as scipy's lu_factor without its
+            # per-call wrapper overhead, which dominates for the small systems of most
+            # problems (a few states); an exactly zero pivot is reported by ``info > 0``.
+            lu, piv, info = _GETRF(M)
+            if info < 0:
+                raise SingularMatrixError(f"LAPACK getrf failed (info = {info})")
+            self._lu = (lu, piv)
+            if info > 0 or np.any(np.diag(lu) == 0.0):
                 raise SingularMatrixError("matrix is exactly singular")
 
     def solve(self, b: np.ndarray, trans: bool = False) -> np.ndarray:
@@ -106,7 +111,13 @@ class Factorization:
         if self.sparse:
             z = self._lu.solve(np.asarray(b, dtype=float), trans="T" if trans else "N")
         else:
-            z = sla.lu_solve(self._lu, b, trans=1 if trans else 0, check_finite=False)
+            b = np.asarray(b)
+            if np.iscomplexobj(b):
+                z = sla.lu_solve(self._lu, b, trans=1 if trans else 0, check_finite=False)
+            else:
+                z, info = _GETRS(*self._lu, np.asarray(b, dtype=float), trans=1 if trans else 0)
+                if info != 0:
+                    raise SingularMatrixError(f"LAPACK getrs failed (info = {info})")
         if not np.all(np.isfinite(z)):
             raise SingularMatrixError("solution is not finite")
         return z
