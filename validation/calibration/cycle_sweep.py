@@ -77,7 +77,7 @@ def cycle_summary(
             c["beta_end"] = [float(f.beta_min[-1]), float(f.beta_max[-1])]
             c["n_stable"] = int(st.sum())
             c["n_unknown"] = int((np.asarray(f.n_unstable) < 0).sum())
-            if st.any():
+            if st.any() and st[0]:  # a family starting unstable (subcritical) has no window
                 # the stable run from the Hopf point: orbits 0..k while stable
                 k_last = int(np.argmin(st)) - 1 if not st.all() else len(st) - 1
                 sel = slice(0, k_last + 1)
