@@ -116,8 +116,15 @@ MAX_WINDOW = 200.0
 """Longest fit window [s] (the slowest turns of the default set have τ ≈ 300 s; a pure
 exponential's rate is well determined over a fraction of τ)."""
 
-MAX_SAMPLES = 600
-"""Samples per channel in a fit (decimated; the Hankel SVD costs O(samples³))."""
+MAX_SAMPLES = 400
+"""Samples per channel in a fit (decimated)."""
+
+PENCIL_COLUMNS = 60
+"""Largest pencil parameter L (columns of the Hankel matrices - 1). The usual choice is k/2
+for k samples; a smaller L keeps the SVD small - measured on this shared 2-core machine, a
+(1089 x 363) SVD took 6 s with two OpenBLAS threads competing against other jobs, a (900 x 61)
+one 0.04 s - and, with the low noise of these responses, fits as well (the rank truncation
+still averages over all rows)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -220,7 +227,7 @@ def _pencil(Y: Sequence[np.ndarray], order: int, constant: bool) -> tuple[np.nda
     values of the stacked Hankel matrix (matrix pencil; with ``constant`` one more pole, near
     z = 1, is fitted and dropped)."""
     k = Y[0].size
-    L = k // 2
+    L = min(k // 2, PENCIL_COLUMNS)
     H = np.vstack([np.lib.stride_tricks.sliding_window_view(y, L + 1) for y in Y])
     _, s, Vh = np.linalg.svd(H, full_matrices=False)
     m = min(order + (1 if constant else 0), Vh.shape[0] - 1)
