@@ -15,6 +15,11 @@ A run (:func:`simulate`) has three phases on one assembled system:
    lift-off, standstill) or, once the last ``settle_window`` seconds are steady or periodic
    (``reduced_model.settled``), early.
 
+With ``initial_state`` (a reduced-model state, e.g. a steady turn) phase 2 is replaced by a
+second system assembled in that pose (:func:`state_pose`), run with the steering on from t = 0.
+A ``disturbance`` (:class:`reduced_model.Pulse`) acts in phase 3 only, as body-fixed loads at
+the aircraft CG, on the run's time axis.
+
 Every failure (including a Newton failure that Exudyn raises as an exception) becomes a
 :class:`RunStatus` with the data up to that point.
 """
