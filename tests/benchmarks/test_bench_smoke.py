@@ -57,13 +57,12 @@ def test_vs_bruteforce_tiny_grid_map_agrees_with_runs_on_decided_cells(
     data = json.loads(summary.read_text())
     assert data["brute_force_reused"] is False
     assert len(data["cells"]) == 12
-    decided = [c for c in data["cells"] if c["run"] not in vs.UNDECIDED]
-    assert len(decided) >= 9, [c["run"] for c in data["cells"]]
-    wrong = [c for c in decided
-             if vs.final_attractor(c["map"]) != vs.final_attractor(c["run"])]  # fmt: skip
+    decided = [(m, r) for _, _, m, r in data["cells"] if r not in vs.UNDECIDED]
+    assert len(decided) >= 9, data["cells"]
+    wrong = [(m, r) for m, r in decided if vs.final_attractor(m) != vs.final_attractor(r)]
     assert wrong == []
     # the printed agreement is the fraction of agreeing cells
-    n_ok = sum(vs.final_attractor(c["map"]) == vs.final_attractor(c["run"]) for c in data["cells"])
+    n_ok = sum(vs.final_attractor(m) == vs.final_attractor(r) for _, _, m, r in data["cells"])
     assert float(m.group(2)) == pytest.approx(100.0 * n_ok / 12, abs=0.05)
     # --reuse reads the cached runs and does not claim a measured speed-up
     assert vs.main([*args, "--reuse"]) == 0
