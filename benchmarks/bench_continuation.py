@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -172,14 +172,21 @@ def bench_cycles() -> list[Row]:
     Brusselator driving ten relaxation states with rates 1..1000, about 1934 unknowns: the size
     of the target application); each with analytic Jacobian vs finite differences.
     """
-    from continuation import SpecialPoint, continue_cycles
+    from continuation import continue_cycles
 
-    def hopf(prob: Problem, x, p) -> SpecialPoint:
-        ev, V = np.linalg.eig(prob.jac_x_dense(np.asarray(x, float), np.asarray(p, float)))
-        up = np.flatnonzero(ev.imag > 0)
-        k = up[np.argmin(np.abs(ev.real[up]))]
-        q = V[:, k] / np.linalg.norm(V[:, k])
-        return SpecialPoint("HB", 0, x, p, True, data={"omega": ev[k].imag, "q": q})
+    rows = []
+    for jac in (True, False):
+        variant = "analytic jac" if jac else "FD jac"
+        base = "" if jac else "analytic jac"
+        for name, prob, hb, param, bounds, st, pb in _cycle_cases(jac, _hopf_point):
+            t0 = time.perf_counter()
+            br = continue_cycles(prob, hb, param, bounds, settings=st, period_bound=pb)
+            rows.append(_row(name, variant, br, t0, base))
+    return rows
+
+
+def _cycle_cases(jac: bool, hopf) -> list[tuple]:
+    """(name, problem, HB point, parameter, bounds, settings, period_bound) of bench_cycles."""
 
     def brusselator(jac: bool) -> Problem:
         def f(x, p):
@@ -227,35 +234,61 @@ def bench_cycles() -> list[Row]:
             f, np.concatenate([[1.0, 2.0], np.ones(10)]), [1.0, 2.0], jac=J if jac else None
         )
 
+    cases = []
+    prob = _lorenz(jac)
+    c = np.sqrt(8.0 / 3.0 * (470.0 / 19.0 - 1.0))
+    hb = hopf(prob, [c, c, 470.0 / 19.0 - 1.0], [470.0 / 19.0, 8.0 / 3.0, 10.0])
+    cases.append(("lorenz cycles", prob, hb, 0, (5.0, 30.0), Settings(ds=0.01, ds_max=0.5), 20.0))
+    prob = brusselator(jac)
+    hb = hopf(prob, [1.0, 2.0], [1.0, 2.0])
+    cases.append(("bruss cycles", prob, hb, 1, (1.0, 3.0), Settings(ds=0.01, ds_max=0.1), None))
+    prob = stiff12(jac)
+    # the equilibrium is x = (1, B, 1, ..., 1) for every B; Hopf where Re(lambda) = 0
+    lo, hi = 1.5, 2.5
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        x_mid = np.concatenate([[1.0, mid], np.ones(10)])
+        growth = np.max(np.linalg.eigvals(prob.jac_x_dense(x_mid, np.array([1.0, mid]))).real)
+        lo, hi = (lo, mid) if growth > 0 else (mid, hi)
+    x_h = np.concatenate([[1.0, hi], np.ones(10)])
+    hb = hopf(prob, x_h, [1.0, hi])
+    st = Settings(ds=0.01, ds_max=0.2)
+    cases.append(("stiff12 cycles", prob, hb, 1, (1.0, hi + 1.0), st, None))
+    return cases
+
+
+def _hopf_point(prob: Problem, x, p):
+    """An HB special point from the critical pair of the Jacobian (for the cycle benches)."""
+    from continuation import SpecialPoint
+
+    ev, V = np.linalg.eig(prob.jac_x_dense(np.asarray(x, float), np.asarray(p, float)))
+    up = np.flatnonzero(ev.imag > 0)
+    k = up[np.argmin(np.abs(ev.real[up]))]
+    q = V[:, k] / np.linalg.norm(V[:, k])
+    return SpecialPoint("HB", 0, x, p, True, data={"omega": ev[k].imag, "q": q})
+
+
+def bench_cycles_chord() -> list[Row]:
+    """The cycle corrector: chord Newton (default) against full Newton, analytic Jacobians.
+
+    Full Newton assembles and factorises the collocation Jacobian at every iteration; the
+    chord corrector at the predictor and at the converged orbit (for the tangent and the
+    Floquet multipliers), with refreshes only when the updates contract poorly. Same orbits
+    (within the corrector tolerance) and the same step sequence up to borderline steps.
+    """
+    from continuation import continue_cycles
+
     rows = []
-    st = Settings(ds=0.01, ds_max=0.5)
-    for jac in (True, False):
-        variant = "analytic jac" if jac else "FD jac"
-        base = "" if jac else "analytic jac"
-        prob = _lorenz(jac)
-        c = np.sqrt(8.0 / 3.0 * (470.0 / 19.0 - 1.0))
-        hb = hopf(prob, [c, c, 470.0 / 19.0 - 1.0], [470.0 / 19.0, 8.0 / 3.0, 10.0])
-        t0 = time.perf_counter()
-        br = continue_cycles(prob, hb, 0, (5.0, 30.0), settings=st, period_bound=20.0)
-        rows.append(_row("lorenz cycles", variant, br, t0, base))
-        prob = brusselator(jac)
-        hb = hopf(prob, [1.0, 2.0], [1.0, 2.0])
-        t0 = time.perf_counter()
-        br = continue_cycles(prob, hb, 1, (1.0, 3.0), settings=Settings(ds=0.01, ds_max=0.1))
-        rows.append(_row("bruss cycles", variant, br, t0, base))
-        prob = stiff12(jac)
-        # the equilibrium is x = (1, B, 1, ..., 1) for every B; Hopf where Re(lambda) = 0
-        lo, hi = 1.5, 2.5
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            x_mid = np.concatenate([[1.0, mid], np.ones(10)])
-            growth = np.max(np.linalg.eigvals(prob.jac_x_dense(x_mid, np.array([1.0, mid]))).real)
-            lo, hi = (lo, mid) if growth > 0 else (mid, hi)
-        x_h = np.concatenate([[1.0, hi], np.ones(10)])
-        hb = hopf(prob, x_h, [1.0, hi])
-        t0 = time.perf_counter()
-        br = continue_cycles(prob, hb, 1, (1.0, hi + 1.0), settings=Settings(ds=0.01, ds_max=0.2))
-        rows.append(_row("stiff12 cycles", variant, br, t0, base))
+    for chord in (True, False):
+        variant = "chord" if chord else "full Newton"
+        base = "" if chord else "chord"
+        for name, prob, hb, param, bounds, st, pb in _cycle_cases(True, _hopf_point):
+            st = st.replace(chord_newton=chord)
+            t0 = time.perf_counter()
+            br = continue_cycles(prob, hb, param, bounds, settings=st, period_bound=pb)
+            row = _row(name, variant, br, t0, base)
+            work = f"LU {int(br.counters['lu_factorizations'])}, T_end {br.period[-1]:.10g}"
+            rows.append(replace(row, special=work))
     return rows
 
 
@@ -265,6 +298,7 @@ SECTIONS: dict[str, Callable[[], list[Row]]] = {
 }
 SECTIONS["bt_curves"] = bench_bt_curves
 SECTIONS["cycles"] = bench_cycles
+SECTIONS["cycles_chord"] = bench_cycles_chord
 
 
 def _print(rows: list[Row]) -> None:

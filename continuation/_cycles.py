@@ -459,6 +459,8 @@ class _Solver:
         corrector tolerance of ``u``. ``Settings.newton_max_iter`` caps the Jacobian
         assemblies, ``_CHORD_MAX_ITER`` the updates.
         """
+        if not self.settings.chord_newton:
+            return self._iterate(col, u0, dXref, row, target, chord=False)
         res = self._iterate(col, u0, dXref, row, target, chord=True)
         if res is None:
             # a hard step (far predictor, nearly singular system): full Newton from the same

@@ -38,6 +38,11 @@ class Settings:
     detect_branch_points: bool = True
     detect_codim2: bool = True
     compute_eigenvalues: bool = True
+    chord_newton: bool = True
+    """Periodic orbits: the corrector reuses the factorised collocation Jacobian over its
+    iterations (chord Newton, refreshed when the updates contract poorly) instead of
+    re-assembling it at every iteration; the tangent and the Floquet multipliers use the
+    exact Jacobian either way. False gives full Newton (for comparison)."""
     locate_tol: float = 1e-10
     """Tolerance of the Newton refinement of special points."""
     locate_max_iter: int = 30

@@ -128,3 +128,20 @@ def test_branch_uses_two_factorisations_per_orbit_and_matches_closed_form() -> N
         nontrivial = br.multipliers[i][1 - np.argmin(np.abs(br.multipliers[i] - 1.0))]
         assert abs(abs(nontrivial) - math.exp(-4 * math.pi * mu[i] / OMEGA)) < 1e-6
     assert np.allclose(br.period, 2 * math.pi / OMEGA, atol=1e-8)
+
+
+def test_full_newton_setting_gives_the_same_orbits():
+    """Settings(chord_newton=False): a fresh Jacobian per iteration (one LU per Newton
+    iteration, plus the one for the tangent at the landing on the bound), the same orbits
+    and step sequence here, more factorisations."""
+    prob = hopf_normal_form(0.0, OMEGA, -1.0)
+    q = np.array([1.0, -1j]) / math.sqrt(2.0)
+    hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": OMEGA, "q": q})
+    st = Settings(ds=0.01, ds_max=0.1)
+    chord = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=st)
+    full = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=st.replace(chord_newton=False))
+    assert full.counters["lu_factorizations"] - full.counters["newton_iterations"] == 1
+    assert chord.counters["lu_factorizations"] < full.counters["lu_factorizations"]
+    assert len(chord) == len(full)
+    assert np.max(np.abs(chord.p[:, 0] - full.p[:, 0])) < 1e-9
+    assert np.max(np.abs(chord.nodes - full.nodes)) < 1e-8
