@@ -88,6 +88,9 @@ F2 = {**F1, "tyre_m_kb": 0.85}
 F3 = {**F2, "tyre_m_floor": 0.6}
 # F4: F1 with a higher nose floor: LP4 0.06 rad right of the Hopf, the V0 trend of E2 kept
 F4 = {**F1, "tyre_n_floor": 0.56}
+# F5: F4 with the main gear 0.05 m closer to the CG (LP1 right), the nose floor at the top of
+# its range (keeps LP4 right of the Hopf) and a firmer main floor (keeps l1 well below 0)
+F5 = {**F4, "a_m": 0.55, "tyre_n_floor": 0.6, "tyre_m_floor": 0.6}
 C2a = {**C1, "C_m0": 0.045, "k_r": 2.0, "C_nb": -0.1}
 C2b = {**C2a, "C_D0": 0.055}
 C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
@@ -95,7 +98,7 @@ C2c = {**C1, "C_m0": 0.05, "k_r": 2.0, "C_nb": -0.09}
 CANDIDATES: dict[str, dict[str, float]] = {
     "spec": {}, "I1": I1, "Z3": Z3, "Y2": Y2, "B1": B1, "B2": B2, "B3": B3, "C1": C1,
     "D0": D0, "E1": E1, "E2": E2, "C2a": C2a, "C2b": C2b, "C2c": C2c,
-    "F1": F1, "F2": F2, "F3": F3, "F4": F4,
+    "F1": F1, "F2": F2, "F3": F3, "F4": F4, "F5": F5,
 }  # fmt: skip
 
 

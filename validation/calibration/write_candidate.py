@@ -47,6 +47,11 @@ REASONS: dict[str, tuple[str, str]] = {
         "family (docs/calibration.md, Round F)",
         "0.3-0.6 of the peak on dry concrete",
     ),
+    "a_m": (
+        "main gear 0.05 m closer to the CG (static nose share 10.9 % instead of 11.8 %): "
+        "moves LP1 right (Round F, F5)",
+        "0.5-0.7 m (nose share 10-12 %)",
+    ),
     "k_r": (
         "fin effectiveness (larger fin lift slope / tail dynamic pressure / arm): moves "
         "LP1 right and LP4 left, the paper's rudder-area trend; at the top of its range",
