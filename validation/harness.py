@@ -1369,6 +1369,7 @@ def choose_test_points(
     map_fn: MapFn | None = None,
     progress: Callable[[str], None] | None = None,
     runs: dict[str, TimeSeries] | None = None,
+    rejections: dict[str, list[str]] | None = None,
 ) -> tuple[ValidationPoint, ...]:
     """Eight points A–H, at least one in every region of the diagram.
 
@@ -1401,6 +1402,10 @@ def choose_test_points(
         Called with one line per screened candidate.
     runs : dict, optional
         Filled with the accepted points' reduced runs by name (reused as the reduced witness).
+    rejections : dict, optional
+        Filled with, per region label, why its screened candidates were rejected (one text
+        per rejected check run, "theta, V_init: reason"); a region without candidates to
+        screen gets the reason for that.
 
     Returns
     -------
@@ -1428,6 +1433,11 @@ def choose_test_points(
             if pred is not None:
                 cands.append((th, vi, pred))
         pending[reg.label] = cands
+        if not cands and rejections is not None:
+            rejections[reg.label] = [
+                "no candidate with an unambiguous prediction that can settle within "
+                f"{t_end:g} s (straight run, then the steering step)"
+            ]
     first_candidates = {k: list(v) for k, v in pending.items()}
     need = dict(alloc)
     rejected: dict[str, int] = {}
@@ -1502,6 +1512,10 @@ def choose_test_points(
                 chosen.append((reg, vp, ts))
                 need[reg.label] -= 1
             elif not ok:
+                if rejections is not None:
+                    rejections.setdefault(reg.label, []).append(
+                        f"theta = {vp.steer_angle:.5g} rad, V_init = {vp.V_init:.4g} m/s: {why}"
+                    )
                 rejected[reg.label] += 1
                 if rejected[reg.label] >= MAX_REJECTED:  # keep the screening within budget
                     pending[reg.label] = []
@@ -1784,16 +1798,26 @@ def validate(
         runs: dict[str, TimeSeries] = {}
         if points is None:
             say("choosing A-H (reduced check runs)")
-            pts = choose_test_points(study, t_end=t_end, map_fn=ex.map, progress=say, runs=runs)
+            why: dict[str, list[str]] = {}
+            pts = choose_test_points(
+                study, t_end=t_end, map_fn=ex.map, progress=say, runs=runs, rejections=why
+            )
             if len(pts) < 8:
                 notes.append(f"only {len(pts)} unambiguous points found (8 wanted)")
             covered = {q.prediction.region for q in pts if q.prediction is not None}
             for reg in _regions(study):
                 if reg.label not in covered:
+                    reasons = why.get(reg.label, ["no candidate screened"])
+                    n_run = sum(1 for x in reasons if x.startswith("theta = "))
+                    head = (
+                        f"none of {n_run} screened candidates' reduced runs landed on it "
+                        f"(straight run, then the steering step); first: {reasons[0]}"
+                        if n_run
+                        else reasons[0]
+                    )
                     notes.append(
                         f"region {reg.label} (theta {reg.lo:.4g}..{reg.hi:.4g} rad) has no "
-                        f"point: no candidate whose reduced run settles on it within "
-                        f"{t_end:g} s (straight run, then the steering step)"
+                        f"point: {head}"
                     )
         else:
             pts = with_predictions(study, points)
