@@ -339,3 +339,54 @@ def test_cycle_region_gets_a_point_whose_runs_land_on_the_cycle() -> None:
     assert {"attractor", "V_min", "V_max", "beta_min", "beta_max", "period"} <= names
     failed = [(c.name, c.predicted, c.reduced, c.multibody) for c in res.checks if not c.passed]
     assert not failed, failed
+
+
+# ---------------------------------------------------------------------------------------------
+# Quiet starts on the default set's slowest steady region
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.slow  # ~15 s alone, ~50 s on the loaded machine; the A-H suite uses quiet starts
+def test_quiet_start_sets_the_slow_mode_offset_and_the_run_settles_in_time() -> None:
+    """On the default diagram's slowest stable steady region (the large-angle branch of the
+    calibrated set, tau of 200-1000 s), the quiet start's reduced run is at the chosen
+    slow-mode offset once the fast modes have decayed, and it then settles on the predicted
+    turn no later than settle_time says, far sooner than an A-like start would."""
+    from reduced_model import TestPoint, default_parameters, simulate_test_point
+    from validation.study import steering_study
+
+    study = steering_study(default_parameters(), 77.0, cycles=False)
+    model = H._model(study)
+    best = None
+    for reg in H._regions(study):
+        if reg.kind != "steady":
+            continue
+        th = reg.lo + 0.8 * (reg.hi - reg.lo)
+        eqs = [e for e in H.equilibria_at(study, th, model) if e.segment == reg.label]
+        if eqs and (best is None or eqs[0].eigenvalues.real.max() > best[1].eigenvalues.real.max()):
+            best = (th, eqs[0])
+    assert best is not None
+    th, eq = best
+    sigma = float(eq.eigenvalues.real.max())
+    if -1.0 / sigma < 100.0:
+        pytest.skip(f"no slow steady region on the default diagram (tau = {-1 / sigma:.0f} s)")
+    q = H.quiet_start(study, th, eq)
+    assert q is not None
+    V_init, offset, t_probe = q
+    target = H.QUIET_OFFSET * H.CLASSIFY_OPTIONS["steady_rtol"] * eq.V
+    assert offset == pytest.approx(target, rel=0.2)
+    pred, _ = H.predict(study, th, V_init, model)
+    assert pred is not None and pred.region == eq.segment
+    vp = H.ValidationPoint("Q", th, V_init, float(study.V0), 2.0, pred)
+    ts = H.run_reduced(study.params, vp)
+    o = H._classify(ts, pred)
+    assert str(o.kind) == "steady", o.message
+    window = H.classify_options(pred)["window"]
+    assert ts.t[-1] <= H.settle_time(eq.V, offset, sigma, window, t_probe) + 10.0
+    assert abs(o.mean["V"] - eq.V) <= 0.1 * H.TOLERANCES["V"][0] * eq.V
+    # an A-like start (2.5 % below) would need much longer
+    a_like = H.settle_time(eq.V, 0.035 * eq.V, sigma, window, 2.0)
+    assert a_like > ts.t[-1] + 2.0 / -sigma
+    # the probe itself: V(t_probe) - V_eq is the chosen offset (approached from below)
+    probe = simulate_test_point(
+        study.params, TestPoint(float(study.V0), V_init, th, 2.0), t_probe, sample_period=0.5
+    )
+    assert float(probe.channel("V")[-1]) - eq.V == pytest.approx(-offset, rel=1e-6)
