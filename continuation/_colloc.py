@@ -221,7 +221,12 @@ class Collocation:
         return J.reshape(*Xc.shape, n)
 
     def eval_fp(
-        self, Xc: np.ndarray, lam: float, counter: dict, F: np.ndarray | None = None
+        self,
+        Xc: np.ndarray,
+        lam: float,
+        counter: dict,
+        F: np.ndarray | None = None,
+        exact: bool = True,
     ) -> np.ndarray:
         """``∂f/∂lam`` at every collocation point, shape of ``Xc``.
 
@@ -233,7 +238,7 @@ class Collocation:
         """
         pts = Xc.reshape(-1, self.n)
         p = self.full_p(lam)
-        if self.prob.dfdp is not None:
+        if self.prob.dfdp is not None and (exact or F is None):
             counter["njev"] += pts.shape[0]
             D = np.array([self.prob.jac_p(x, p, self.param) for x in pts])
             return D.reshape(Xc.shape)
@@ -290,12 +295,16 @@ class Collocation:
         border: np.ndarray,
         counter: dict,
         F: np.ndarray | None = None,
+        exact_fp: bool = True,
     ) -> tuple[sp.csc_matrix, np.ndarray]:
         """Square CSC matrix: the Jacobian of :meth:`residual` with ``border`` as last row.
 
         Also returns the blocks ``∂f/∂x`` at the Gauss points (``(ntst, ncol, n, n)``), from
         which the Floquet multipliers are computed. ``F`` (``f`` at the Gauss points of ``u``,
-        from :meth:`residual`) saves one sweep of evaluations.
+        from :meth:`residual`) saves one sweep of evaluations. ``exact_fp=False`` takes the
+        parameter column from a forward difference of ``F`` even when the problem has
+        ``dfdp`` (one sweep of ``f`` instead of one of ``dfdp``; relative error ~1e-8): for a
+        chord matrix, which only sets the convergence rate of the corrector.
         """
         X, T, lam = self.split(u)
         n = self.n
@@ -303,7 +312,7 @@ class Collocation:
         Jx = self.eval_jac(Xc, lam, counter)
         if F is None:
             F = self.eval_f(Xc, lam, counter)
-        Fp = self.eval_fp(Xc, lam, counter, F)
+        Fp = self.eval_fp(Xc, lam, counter, F, exact=exact_fp)
         eye = np.eye(n)
         # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
         blocks = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[

@@ -438,8 +438,8 @@ class _Solver:
         self.settings = settings
         self.counter = counter
 
-    def _assemble(self, col: Collocation, u, dXref, row, F) -> tuple[Any, np.ndarray]:
-        M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, F)
+    def _assemble(self, col: Collocation, u, dXref, row, F, exact=True) -> tuple[Any, Any]:
+        M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, F, exact_fp=exact)
         lu = _factorize(M)
         self.counter["lu_factorizations"] += 1
         return lu, Jx
@@ -488,7 +488,9 @@ class _Solver:
                 if fresh:
                     if assemblies >= st.newton_max_iter:
                         return None
-                    lu, Jx = self._assemble(col, u, dXref, row, keep["F"])
+                    # an iteration matrix of the chord corrector needs no exact parameter
+                    # column (it only sets the contraction), the one returned does
+                    lu, Jx = self._assemble(col, u, dXref, row, keep["F"], exact=not chord)
                     assemblies += 1
                 du = lu.solve(-np.append(G, float(row @ u) - target))
                 self.counter["newton_iterations"] += 1
@@ -498,8 +500,8 @@ class _Solver:
                 norm = float(np.max(np.abs(du)))
                 tol = st.newton_tol * (1.0 + float(np.max(np.abs(u))))
                 if norm <= tol:
-                    if not fresh:
-                        # converged on an older matrix: one exact assembly at the orbit (for
+                    if chord:
+                        # converged on a chord matrix: one exact assembly at the orbit (for
                         # the tangent and the multipliers) and a last, quadratic, correction
                         keep = {}
                         G = col.residual(u, dXref, self.counter, keep)

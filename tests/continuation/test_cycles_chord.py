@@ -145,3 +145,39 @@ def test_full_newton_setting_gives_the_same_orbits():
     assert len(chord) == len(full)
     assert np.max(np.abs(chord.p[:, 0] - full.p[:, 0])) < 1e-9
     assert np.max(np.abs(chord.nodes - full.nodes)) < 1e-8
+
+
+def test_chord_with_analytic_parameter_derivative():
+    """With dfdp the chord matrices take the parameter column from a residual difference and
+    the returned one from dfdp: orbits and multipliers as the closed form, the tangent as
+    without dfdp (its parameter component decides LPC detection)."""
+    base = hopf_normal_form(0.0, OMEGA, -1.0)
+
+    def J(x, p):
+        m, w, s = p
+        a, b = x
+        r2 = a * a + b * b
+        return np.array(
+            [
+                [m + s * (r2 + 2 * a * a), -w + 2 * s * a * b],
+                [w + 2 * s * a * b, m + s * (r2 + 2 * b * b)],
+            ]
+        )
+
+    def dfdp(x, p):
+        r2 = x[0] ** 2 + x[1] ** 2
+        return np.array([[x[0], -x[1], x[0] * r2], [x[1], x[0], x[1] * r2]])
+
+    prob = type(base)(base.f, base.x0, base.p0, jac=J, dfdp=dfdp, names=base.names)
+    q = np.array([1.0, -1j]) / math.sqrt(2.0)
+    hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": OMEGA, "q": q})
+    st = Settings(ds=0.01, ds_max=0.1)
+    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=st)
+    ref = continue_cycles(base, hb, 0, (-1.0, 1.0), settings=st)
+    mu = br.p[:, 0]
+    for i in range(len(br)):
+        assert abs(br.min_max(i)[1][0] - math.sqrt(mu[i])) < 1e-6
+        nontrivial = br.multipliers[i][1 - np.argmin(np.abs(br.multipliers[i] - 1.0))]
+        assert abs(abs(nontrivial) - math.exp(-4 * math.pi * mu[i] / OMEGA)) < 1e-6
+    assert len(br) == len(ref)
+    assert np.max(np.abs(br.p[:, 0] - ref.p[:, 0])) < 1e-8
