@@ -112,9 +112,11 @@ WINDOW_TAUS = 4.0
 """A fit window lasts up to this many of the target's time constants (a growing mode: one
 e-folding, so that the response stays small)."""
 
-MAX_WINDOW = 200.0
-"""Longest fit window [s] (the slowest turns of the default set have τ ≈ 300 s; a pure
-exponential's rate is well determined over a fraction of τ)."""
+MAX_WINDOW = 100.0
+"""Longest fit window [s]. The slowest turns of the shipped sets have τ ≈ 250-330 s, but once
+the faster modes have died out the response is a single clean exponential whose rate a
+fraction of τ determines: measured on the default set, the reduced model's fitted rate is
+within 0.01 % of its Jacobian's over 100 s as over 200 s (which would double the runs)."""
 
 MAX_SAMPLES = 400
 """Samples per channel in a fit (decimated)."""
