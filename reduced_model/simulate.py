@@ -359,7 +359,8 @@ def simulate(
         Lift-off, rollover, stop and divergence thresholds.
     stop_when_settled : bool
         End the run (status COMPLETED, ``metadata["stopped_settled"] = True``) as soon as the last
-        ``settle_window`` seconds after the last steering change are steady or periodic
+        ``settle_window`` seconds after the last steering change (or the end of the
+        ``disturbance``) are steady or periodic
         (:func:`~reduced_model.timeseries.settled`).
     settle_window : float
         Window of the settled test [s].
@@ -438,7 +439,8 @@ def simulate(
     work = {"nfev": 0, "njev": 0, "nlu": 0}
     status, message = RunStatus.COMPLETED, ""
     stopped_settled = False
-    t_last_change = max([t_start, *[b for b in breaks if b < t_end]])
+    # the settled test only looks after the last input change (steering step or pulse end)
+    t_last_change = max([t_start, *[b for b in (*breaks, *pulse_breaks) if b < t_end]])
     off_since = np.full(3, math.nan)  # when each tyre (n, ml, mr) last left the ground
     t_a, x_a = t_start, x0
     breakset = set(breaks)

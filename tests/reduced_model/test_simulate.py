@@ -344,3 +344,19 @@ def test_kick_response_is_the_linear_response():
     # nothing happens before the pulse (the runs differ only by where the integrator restarts)
     before = te < pulse.t_start
     np.testing.assert_allclose(kicked.r[before], ref.r[before], rtol=0.0, atol=1e-15)
+
+
+def test_settled_stop_waits_for_the_pulse():
+    """A run on an equilibrium is settled at once; with a pulse pending, the settled test
+    looks only after the pulse has ended (the kick is never skipped)."""
+    from reduced_model import Pulse
+
+    model = GroundModel(spec_parameters())
+    x0 = straight_run_initial_state(model, model.params.V0)
+    opts = {"stop_when_settled": True, "settle_window": 20.0, "sample_period": 0.5}
+    quiet = simulate(model, x0, 200.0, 0.0, **opts)
+    assert quiet.metadata["stopped_settled"] and quiet.t[-1] <= 40.0
+    pulse = Pulse(t_start=60.0, duration=1.0, yaw_moment=1e-3 * model.params.Iz)
+    kicked = simulate(model, x0, 200.0, 0.0, disturbance=pulse, **opts)
+    assert kicked.t[-1] >= pulse.t_end + 20.0
+    assert np.max(np.abs(kicked.r)) > 1e-4  # the kick happened
