@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -211,7 +211,8 @@ class ModeExperiment:
 
     ``responses[source]`` maps ``"t"`` and each of :data:`CHANNELS_FIT` to the kicked-minus-
     undisturbed difference (from the end of the pulse on); ``status[source]`` is ``"ok"`` or
-    the failure message of a run; ``wall_time`` per source [s].
+    the failure message of a run; ``wall_time`` per source [s]; ``solver`` the multibody
+    integrator settings (``step`` [s], ``spectral_radius``) for the bias estimate.
     """
 
     turn: ModeTurn
@@ -219,6 +220,7 @@ class ModeExperiment:
     responses: Mapping[str, Mapping[str, np.ndarray]]
     status: Mapping[str, str]
     wall_time: Mapping[str, float]
+    solver: Mapping[str, float] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -550,6 +552,7 @@ def run_mode_experiment(
     pulse = kick_pulse(p.Iz) if pulse is None else pulse
     t_end = response_length(turn, pulse)
     responses: dict[str, dict[str, np.ndarray]] = {}
+    solver: dict[str, float] = {}
     status: dict[str, str] = {}
     wall: dict[str, float] = {}
     x0 = np.concatenate([np.asarray(turn.x, dtype=float), np.zeros(3)])
@@ -580,12 +583,13 @@ def run_mode_experiment(
                 for d in (pulse, None)
             ]
             status["multibody"] = _status(runs)
+            solver = dict(runs[0].metadata.get("solver", {}))
             if status["multibody"] == "ok":
                 responses["multibody"] = _difference(runs[0], runs[1], pulse.t_end)
         except Exception as exc:
             status["multibody"] = f"{type(exc).__name__}: {exc}"
         wall["multibody"] = time.perf_counter() - t0
-    return ModeExperiment(turn, pulse, responses, status, wall)
+    return ModeExperiment(turn, pulse, responses, status, wall, solver)
 
 
 def _status(runs: Sequence[TimeSeries]) -> str:
@@ -634,16 +638,15 @@ def fit_experiment(exp: ModeExperiment) -> dict[str, dict[str, ModeFit]]:
     return out
 
 
-def mode_checks(
-    experiments: Sequence[ModeExperiment], h: float = 0.04, rho_inf: float = 0.8
-) -> list[Check]:
+def mode_checks(experiments: Sequence[ModeExperiment]) -> list[Check]:
     """The 5 % checks of the rightmost mode at the ``"check"`` turns (module docstring).
 
     One ``dominant_mode(<segment>, theta=<θ>)`` check per turn: the Jacobian's rightmost
     eigenvalue against the nearest eigenvalue fitted to each model's kick response. The
     lateral oscillation (``lateral_mode`` target, where the rightmost mode is real) is fitted
     and stated in the note, not checked: the issue's check is on the rightmost eigenvalues.
-    ``h`` [s] and ``rho_inf`` are the multibody integrator's, for the bias in the note.
+    The integrator bias in the note uses the experiment's multibody step and spectral
+    radius.
     """
     from .harness import TOLERANCES, Check
 
@@ -653,13 +656,15 @@ def mode_checks(
         if exp.turn.role != "check":
             continue
         fits = fit_experiment(exp)
+        h = float(exp.solver.get("step", math.nan))
+        rho_inf = float(exp.solver.get("spectral_radius", math.nan))
         found: dict[str, dict[str, complex | None]] = {}
         notes = []
         targets = mode_targets(exp.turn.eigenvalues, exp.pulse.t_end)
         for tg in targets:
             lam = tg.eigenvalue
             found[tg.name] = {src: _nearest(f, lam) for src, f in fits[tg.name].items()}
-            ga = generalized_alpha_eigenvalue(lam, h, rho_inf)
+            ga = generalized_alpha_eigenvalue(lam, h, rho_inf) if math.isfinite(h) else None
             errs = ", ".join(
                 f"{src} {_fmt(z)} (scaled error {_scaled(z, lam, rtol):.3g})"
                 for src, z in found[tg.name].items()
@@ -668,10 +673,12 @@ def mode_checks(
                 f"{src} {f.window[0]:.4g}-{f.window[1]:.4g} s ({f.message})"
                 for src, f in fits[tg.name].items()
             )
-            notes.append(
-                f"{tg.name} {_fmt(lam)}: fitted {errs}; generalised-alpha (h = {h:g} s, "
-                f"rho = {rho_inf:g}) reproduces it as {_fmt(ga)}; windows {windows}"
+            bias = (
+                f"; generalised-alpha (h = {h:g} s, rho = {rho_inf:g}) reproduces it as {_fmt(ga)}"
+                if ga is not None
+                else ""
             )
+            notes.append(f"{tg.name} {_fmt(lam)}: fitted {errs}{bias}; windows {windows}")
         lam = targets[0].eigenvalue
         dom = found[targets[0].name]
         er = _scaled(dom.get("reduced"), lam, rtol)

@@ -181,3 +181,28 @@ def test_all_mode_turns_and_the_hopf_bracket(default_study) -> None:
     assert len(dom) >= 3 and all(c.passed for c in dom), [(c.name, c.multibody) for c in dom]
     hs = [c for c in checks if c.name.startswith("hopf_sign")]
     assert hs and all(c.passed for c in hs), [c.note for c in hs]
+
+
+def test_mode_check_scaled_error_is_the_max_of_relative_sigma_and_omega() -> None:
+    """Synthetic responses e^{σt} cos(ωt): scaled error = max(|Δσ|/|σ|, |Δω|/|ω|) / 0.05."""
+    ev = np.array([complex(-0.2, 0.7), complex(-0.2, -0.7), -0.9 + 7j, -0.9 - 7j])
+    turn = M.ModeTurn("L", 0.3, np.zeros(12), ev, 6.0, "check")
+    pulse = Pulse(1.0, 1.0, yaw_moment=1.0)
+    t = np.arange(pulse.t_end, 60.0, 0.04)
+
+    def resp(sig: float, om: float) -> dict[str, np.ndarray]:
+        y = np.exp(sig * (t - t[0])) * np.cos(om * t)
+        return {"t": t, "V": y, "r": 0.5 * y, "beta": -0.2 * y}
+
+    solver = {"step": 0.04, "spectral_radius": 0.8}
+    for (sig, om), expected in (((-0.2 * 1.06, 0.7), 1.2), ((-0.2, 0.7 * 1.03), 0.6)):
+        exp = M.ModeExperiment(
+            turn, pulse, {"reduced": resp(-0.2, 0.7), "multibody": resp(sig, om)},
+            {"reduced": "ok", "multibody": "ok"}, {}, solver,
+        )  # fmt: skip
+        (c,) = M.mode_checks([exp])
+        assert c.name == "dominant_mode(L, theta=0.3)"
+        assert c.scaled_error_reduced < 1e-8
+        assert c.scaled_error_multibody == pytest.approx(expected, rel=1e-6)
+        assert c.passed == (expected <= 1.0)
+        assert "generalised-alpha (h = 0.04 s" in c.note
