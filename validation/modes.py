@@ -28,6 +28,12 @@ complex modes). Near each Hopf point a turn on either side (:func:`hopf_sign_che
 fitted growth rate must change sign between them, and the zero of the line through the two
 fitted rates must lie within one bracket width of the continuation's θ_HB.
 
+The lateral oscillation is not a 5 % check: measured on the default set, the multibody
+model's is 6 % (L1) to 9 % (L6) more damped than the reduced Jacobian's and 2.5-4 % slower,
+while its rightmost modes agree to < 1.5 %; with the multibody piston masses scaled by 0.1 its
+L1 lateral mode comes to within 1.1 % (σ) and 0.9 % (ω), and its rightmost mode from 0.48 % to
+0.14 %: the difference is the unsprung mass that the reduced model (massless wheels) leaves out.
+
 The multibody integrator's own damping (generalised-α, h = 0.04 s, ρ∞ = 0.8) shifts a mode by
 :func:`generalized_alpha_eigenvalue` - at these modes' ω h < 0.1 under 0.2 % of σ and 0.05 %
 of ω; the check notes state it per mode, and it is not corrected for.
