@@ -451,7 +451,12 @@ def _outcome_dict(o: Outcome | None, ts: TimeSeries | None) -> dict[str, Any] | 
 
 @dataclass(frozen=True)
 class ValidationResult:
-    """The whole validation: the study, the points and their results, timings."""
+    """The whole validation: the study, the points and their results, timings.
+
+    ``mode_summary``: the checks that belong to no point (:mod:`validation.modes`): one
+    ``dominant_mode(<segment>, theta=<θ>)`` per kicked steady turn and one
+    ``hopf_sign(<HB label>)`` per steering Hopf point.
+    """
 
     study: Any = field(repr=False)
     points: tuple[ValidationPoint, ...]
