@@ -69,6 +69,7 @@ __all__ = [
     "ModeTurn",
     "choose_mode_turns",
     "dominant_slow_mode",
+    "fit_experiment",
     "fit_modes",
     "fit_response",
     "generalized_alpha_eigenvalue",
@@ -76,6 +77,8 @@ __all__ = [
     "kick_pulse",
     "mode_checks",
     "mode_targets",
+    "response_length",
+    "run_mode_checks",
     "run_mode_experiment",
     "slow_mode",
 ]
