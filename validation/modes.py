@@ -16,17 +16,20 @@ The experiment (:func:`run_mode_experiment`), at a steady turn of the continuati
    turn's own departure);
 3. after the pulse, a multi-channel **matrix-pencil** fit (:func:`fit_response`) of damped
    exponentials gives the eigenvalues; each target mode gets its own window (from the time the
-   modes decaying more than 1.5 times faster than it have died out by e^-6, over up to four of
-   its time constants) and order (its mode and every slower or comparable one).
+   modes decaying more than 1.5 times faster than it have died out by e^-6, e^-3 for the
+   lateral oscillation, over up to four of its time constants) and order (its mode and every
+   slower or comparable one) (:func:`mode_targets`).
 
 Checked against the reduced Jacobian at the same equilibrium (:func:`mode_checks`): the
-rightmost mode (``dominant_mode``) and, where that is real, the slowest oscillatory mode of the
-speed-sideslip-yaw dynamics (``lateral_mode``, |λ| < :data:`LATERAL_MODE_LIMIT`), each within
-5 % (:data:`validation.harness.TOLERANCES` ``"mode"``): scaled error = max(|Δσ| / (0.05 |σ|),
-|Δω| / (0.05 |ω|)) (the max norm of the two relative errors over the tolerance; ω only for
-complex modes). Near each Hopf point a turn on either side (:func:`hopf_sign_check`): the
-fitted growth rate must change sign between them, and the zero of the line through the two
-fitted rates must lie within one bracket width of the continuation's θ_HB.
+rightmost mode (``dominant_mode``) within 5 % (:data:`validation.harness.TOLERANCES`
+``"mode"``): scaled error = max(|Δσ| / (0.05 |σ|), |Δω| / (0.05 |ω|)) (the max norm of the two
+relative errors over the tolerance; ω only for complex modes). Where the rightmost mode is
+real, the slowest oscillatory mode of the speed-sideslip-yaw dynamics (``lateral_mode``,
+|λ| < :data:`LATERAL_MODE_LIMIT`) is fitted too and stated in the check's note.
+
+Near each Hopf point a turn on either side (:func:`hopf_sign_check`): the fitted growth rate
+must change sign between them, and the zero of the line through the two fitted rates must lie
+within one bracket width of the continuation's θ_HB.
 
 The lateral oscillation is not a 5 % check: measured on the default set, the multibody
 model's is 6 % (L1) to 9 % (L6) more damped than the reduced Jacobian's and 2.5-4 % slower,
@@ -36,7 +39,9 @@ L1 lateral mode comes to within 1.1 % (σ) and 0.9 % (ω), and its rightmost mod
 
 The multibody integrator's own damping (generalised-α, h = 0.04 s, ρ∞ = 0.8) shifts a mode by
 :func:`generalized_alpha_eigenvalue` - at these modes' ω h < 0.1 under 0.2 % of σ and 0.05 %
-of ω; the check notes state it per mode, and it is not corrected for.
+of ω; the check notes state it per mode, and it is not corrected for. Measured: halving the
+step to 0.02 s moved the fitted multibody eigenvalues by < 1e-5 (L1's rightmost), 1.2e-4
+(L4's σ) and 1e-3 (L1's lateral σ), relative.
 
 Library code: no printing, no files.
 """
