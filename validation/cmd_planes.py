@@ -15,7 +15,9 @@ on its own as ``python -m validation.cmd_planes planes|paper [options]``.
 
 ``uavbif paper --out DIR`` runs the same study (plus the one-parameter branch at 77 m/s with
 its limit cycles) and writes ``reproduction.md``, ``reproduction.csv`` and
-``reproduction.json`` (one row per claim of model_spec §7.1, §7.3–7.5), and ``planes.json``.
+``reproduction.json`` (one row per claim of model_spec §7.1, §7.3–7.5 and the cycle amplitude of
+§7.2; the Fig. 5c claim with one reduced-model turn-in run into the cycle region), and
+``planes.json``.
 
 Exit status: 0 when every curve and atlas row ended normally, 1 when some stopped part-way
 (the files are still written with the status and message), 2 on bad input.
@@ -235,7 +237,12 @@ def run_paper(args: argparse.Namespace) -> int:
     """Handler of ``uavbif paper`` (exit status as in the module docstring)."""
     params, path, out = _check(args)
     from validation._io import write_json
-    from validation.paper import paper_facts, reproduction_table, table_markdown
+    from validation.paper import (
+        paper_facts,
+        purple_region_run,
+        reproduction_table,
+        table_markdown,
+    )
     from validation.planes import ATLAS_BRANCH_SETTINGS, two_parameter_study
     from validation.study import steering_study
 
@@ -250,6 +257,10 @@ def run_paper(args: argparse.Namespace) -> int:
         progress=None if args.quiet else _Progress("paper"),
     )  # fmt: skip
     facts = paper_facts(study)
+    if not args.no_cycles:
+        if not args.quiet:
+            print("uavbif paper: turn-in time run into the cycle region (Fig. 5c)", file=sys.stderr)
+        facts["purple_run"] = purple_region_run(base)
     rows = reproduction_table(facts)
     title = f"Reproduction of [Y21] (model_spec §7) with {path.name}, V0 = {args.v0:g} m/s"
     files = _write_study(study, out, path, not args.no_plots)

@@ -16,6 +16,14 @@ Two steps, so that the rules can be tested on small synthetic input:
      structure is only partly there (e.g. the first three special points of five);
    * **not reproduced**: the feature is absent.
 
+The limit cycle (§7.1 "a stable limit cycle appears at HB", §7.2 Fig. 6c amplitude) is judged on
+the orbits of the family from HB1 up to its first orbit known to be unstable: the speed range and
+the sideslip range are each compared with the orbit nearest to it, and a separate row says
+whether one orbit has both (the calibrated set meets them at different θ_l). The Fig. 5c claim
+("the purple region near L3 ends in periodic motion") needs a time run:
+:func:`purple_region_run` steers a straight run at V0 into the far end of the computed family
+and its result is a fact like the others (``facts["purple_run"]``, added by ``uavbif paper``).
+
 Nothing of ours is typed in: every "ours" comes from the facts. The paper's values are
 those of model_spec §7 (quoting [Y21]).
 """
@@ -37,6 +45,7 @@ __all__ = [
     "Claim",
     "ReproductionRow",
     "paper_facts",
+    "purple_region_run",
     "reproduction_table",
     "table_markdown",
     "verdict",
@@ -118,7 +127,29 @@ def _base_facts(base: SteeringStudy) -> dict[str, Any]:
         fam.hopf_label == p.label and bool(fam.stable.any()) for fam in base.cycles for p in hbs
     )
     f["base_cycles_computed"] = bool(base.cycles)
+    f["HB1_cycle"] = _cycle_orbits(base, hbs[0].label) if hbs else []
     return f
+
+
+def _cycle_orbits(base: SteeringStudy, label: str) -> list[list[float]]:
+    """Orbits of the family born at ``label`` up to its first orbit known to be unstable.
+
+    One row ``[theta, period, V_min, V_max, beta_min, beta_max, n_unstable]`` per orbit (θ_l in
+    rad, period in s, V in m/s, β in deg; ``n_unstable`` -1 where the engine did not trust the
+    Floquet multipliers). The family is cut at the first orbit with an unstable multiplier, so
+    the rows are the stable (or not known to be unstable) part connected to the Hopf point.
+    """
+    fam = next((c for c in base.cycles if c.hopf_label == label), None)
+    if fam is None:
+        return []
+    rows = []
+    for k in range(len(fam)):
+        if fam.n_unstable[k] > 0:
+            break
+        rows.append([float(fam.theta[k]), float(fam.period[k]), float(fam.V_min[k]),
+                     float(fam.V_max[k]), float(fam.beta_min[k]), float(fam.beta_max[k]),
+                     int(fam.n_unstable[k])])  # fmt: skip
+    return rows
 
 
 def _row_structure(row: AtlasRow) -> tuple[int, int]:
@@ -164,6 +195,33 @@ def _edge(atlas: Atlas, pred: Callable[[AtlasRow], bool], below: bool) -> float 
     return seq[-1].value
 
 
+def _merger(atlas: Atlas, base_value: float, up: bool) -> dict[str, Any] | None:
+    """Where, moving away from the base value, the branch first becomes stable for all θ_l.
+
+    Walking the atlas rows from the one nearest ``base_value`` upward (``up``) or downward, the
+    first row that is stable for all θ_l (:func:`_all_stable`) after a row with a fold: the folds
+    on the fast branch (LP1 and LP4) have merged between the two rows. ``value`` is the midpoint
+    between them; ``exceptions`` lists the rows beyond it that are *not* stable for all θ_l
+    (the paper: stable for all θ_l beyond the merger). ``None`` when no such row is reached.
+    """
+    rows = sorted((r for r in atlas.rows if r.status != "failed"), key=lambda r: r.value)
+    if not rows:
+        return None
+    k0 = min(range(len(rows)), key=lambda k: abs(rows[k].value - base_value))
+    seq = rows[k0:] if up else rows[k0::-1]
+    for a, b in itertools.pairwise(seq):
+        if _row_structure(a)[0] >= 1 and _all_stable(b):
+            beyond = seq[seq.index(b) :]
+            return {
+                "value": 0.5 * (a.value + b.value),
+                "last_with_fold": a.value,
+                "first_stable": b.value,
+                "n_beyond": len(beyond),
+                "exceptions": [r.value for r in beyond if not _all_stable(r)],
+            }
+    return None
+
+
 def _plane_facts(plane: Plane, base_structure: tuple[int, int]) -> dict[str, Any]:
     name = plane.parameter
     f: dict[str, Any] = {}
@@ -191,6 +249,8 @@ def _plane_facts(plane: Plane, base_structure: tuple[int, int]) -> dict[str, Any
     )
     f[f"{name}_stable_all_below"] = _edge(atlas, _all_stable, below=True)
     f[f"{name}_stable_all_above"] = _edge(atlas, _all_stable, below=False)
+    f[f"{name}_merger_up"] = _merger(atlas, plane.base_value, up=True)
+    f[f"{name}_merger_down"] = _merger(atlas, plane.base_value, up=False)
     f[f"{name}_window_two_LP_no_HB"] = _window(atlas, lambda r: _row_structure(r) == (2, 0))
     f[f"{name}_window_two_HB"] = _window(atlas, lambda r: _row_structure(r)[1] >= 2)
     f[f"{name}_window_LP_no_HB"] = _window(
@@ -217,6 +277,63 @@ def _plane_facts(plane: Plane, base_structure: tuple[int, int]) -> dict[str, Any
                 hopf_trend.append(float((c.theta[hi] - c.theta[lo]) / (c.value[hi] - c.value[lo])))
     f[f"{name}_HB1_dtheta_dvalue"] = hopf_trend[0] if hopf_trend else None
     return f
+
+
+def purple_region_run(
+    base: SteeringStudy, t_end: float = 3000.0, settle_window: float = 100.0
+) -> dict[str, Any] | None:
+    """A turn-in into the region of the stable cycle ([Y21] Fig. 5c: "ends in periodic motion").
+
+    A reduced-model run from a straight run at the study's V0 (thrust of V0), steered at
+    t = 1 s to the θ_l of the last orbit of HB1's family that is not known to be unstable (the
+    one farthest into L3 from the Hopf point; the transient from 77 m/s is shortest there: at
+    θ_l ≈ 0.53 about 1300 s on F4, at 0.56 more than 1500 s), stopped once settled for
+    ``settle_window`` s or at ``t_end`` [s]. The end is classified by
+    :func:`reduced_model.classify`; its speed range over the last four orbit periods is set
+    beside the computed orbit's, an independent check (time integration vs collocation).
+
+    Returns
+    -------
+    dict or None
+        ``theta`` [rad], ``V_init`` [m/s], ``outcome`` ("periodic", "steady", "transient" or the
+        failed run's status), ``duration`` [s], ``period`` [s] (NaN unless periodic),
+        ``V_range`` [m/s] of the run's end, ``orbit_theta``, ``orbit_V_range``, ``message``;
+        ``None`` when the base study has no stable cycle family.
+    """
+    from reduced_model import TestPoint, classify
+    from reduced_model.simulate import simulate_test_point
+
+    hbs = [p for p in base.special_points if p.kind == "HB" and p.mode == HopfMode.STEERING]
+    orbits = _cycle_orbits(base, hbs[0].label) if hbs and base.cycles else []
+    if not orbits:
+        return None
+    o = orbits[-1]
+    window = max(50.0, 4.0 * o[1])
+    tp = TestPoint(V0=base.V0, V_init=base.V0, steer_angle=o[0], t_step=1.0)
+    ts = simulate_test_point(base.params, tp, t_end=t_end, sample_period=0.1,
+                             stop_when_settled=True, settle_window=settle_window)  # fmt: skip
+    oc = classify(ts, window=min(window, max(ts.duration - 1.0, 1e-3)))
+    V, t = ts.channel("V"), ts.t
+    tail = t >= t[-1] - window
+    period = math.nan
+    if str(oc.kind) == "periodic":
+        outcome = "periodic"
+        period = float(oc.period)
+    elif not ts.success:
+        outcome = ts.status.label
+    else:
+        outcome = str(oc.kind)
+    return {
+        "theta": float(o[0]),
+        "V_init": float(base.V0),
+        "outcome": outcome,
+        "duration": float(ts.duration),
+        "period": period,
+        "V_range": [float(V[tail].min()), float(V[tail].max())],
+        "orbit_theta": float(o[0]),
+        "orbit_V_range": [float(o[2]), float(o[3])],
+        "message": oc.message,
+    }
 
 
 def paper_facts(study: PlaneStudy) -> dict[str, Any]:
@@ -318,9 +435,92 @@ def _stable_cycle(f):
         return "no steering HB", None, ABSENT
     l1 = f.get("HB1_l1", math.nan)
     text = f"HB1 l1 = {l1:.3g} ({'supercritical' if sup[0] else 'subcritical'})"
-    if f["base_cycles_computed"]:
-        text += "; stable orbits computed" if f["base_stable_cycle"] else "; no stable orbit"
+    if not f["base_cycles_computed"]:
+        return text + "; cycles not computed", None, EXACT if sup[0] else ABSENT
+    orbits = f.get("HB1_cycle", [])
+    trusted = [o for o in orbits if o[6] == 0]
+    if not trusted:
+        return text + "; no orbit with trusted stable multipliers", None, PARTIAL
+    text += (
+        f"; {len(orbits)} orbits not known to be unstable, θ_l {orbits[0][0]:.4g} → "
+        f"{orbits[-1][0]:.4g} rad ({len(trusted)} with trusted stable Floquet multipliers, "
+        "the others untrusted)"
+    )
     return text, None, EXACT if sup[0] else ABSENT
+
+
+_PAPER_CYCLE = {"V": (4.52, 6.56), "beta": (-22.37, 4.53)}
+"""[Y21] Fig. 6c (model_spec §7.2): the periodic motion's speed [m/s] and sideslip [deg]."""
+
+
+def _window_matches(paper: tuple[float, float], ours: tuple[float, float]) -> bool:
+    return verdict(EXACT, paper, ours) == REPRODUCED
+
+
+def _orbit_text(o) -> str:
+    return (f"V {o[2]:.3g}–{o[3]:.3g} m/s, β {o[4]:.3g}° … {o[5]:+.3g}° at θ_l = {o[0]:.4g} rad "
+            f"(T {o[1]:.3g} s)")  # fmt: skip
+
+
+def _cycle_amplitude(which):
+    cols = {"V": (2, 3), "beta": (4, 5)}[which]
+    target = _PAPER_CYCLE[which]
+
+    def ev(f):
+        if not f["base_cycles_computed"]:
+            return "cycles not computed", None, ABSENT
+        orbits = f.get("HB1_cycle", [])
+        if not orbits:
+            return "no stable orbit from HB1", None, ABSENT
+        best = min(orbits, key=lambda o: max(abs(o[cols[0]] - target[0]),
+                                             abs(o[cols[1]] - target[1])))  # fmt: skip
+        text = (
+            f"{_orbit_text(best)}: the orbit nearest the paper's {which} range of the "
+            f"{len(orbits)} computed (θ_l {orbits[0][0]:.4g} → {orbits[-1][0]:.4g} rad)"
+        )
+        return text, (float(best[cols[0]]), float(best[cols[1]])), EXACT
+
+    return ev
+
+
+def _cycle_both(f):
+    if not f["base_cycles_computed"]:
+        return "cycles not computed", None, ABSENT
+    orbits = f.get("HB1_cycle", [])
+    if not orbits:
+        return "no stable orbit from HB1", None, ABSENT
+    v_ok = [o for o in orbits if _window_matches(_PAPER_CYCLE["V"], (o[2], o[3]))]
+    b_ok = [o for o in orbits if _window_matches(_PAPER_CYCLE["beta"], (o[4], o[5]))]
+    both = [o for o in v_ok if o in b_ok]
+    if both:
+        return f"one orbit has both: {_orbit_text(both[0])}", None, EXACT
+
+    def where(ok):
+        if not ok:
+            return "no computed orbit"
+        return f"θ_l {min(o[0] for o in ok):.4g}–{max(o[0] for o in ok):.4g} rad"
+
+    text = (f"not on one orbit: speed range within 10 % at {where(v_ok)}, sideslip range at "
+            f"{where(b_ok)}")  # fmt: skip
+    return text, None, PARTIAL
+
+
+def _purple(f):
+    run = f.get("purple_run")
+    if run is None:
+        return "time run not done (no stable cycle family to place it)", None, ABSENT
+    head = f"turn-in at θ_l = {run['theta']:.4g} rad from a {run['V_init']:g} m/s straight run"
+    if run["outcome"] != "periodic":
+        return f"{head} ends {run['outcome']} after {run['duration']:.0f} s", None, ABSENT
+    lo, hi = run["V_range"]
+    olo, ohi = run["orbit_V_range"]
+    text = (f"{head} ends periodic after {run['duration']:.0f} s: V {lo:.3g}–{hi:.3g} m/s, "
+            f"period {run['period']:.3g} s; the computed orbit at θ_l {run['orbit_theta']:.4g}: "
+            f"V {olo:.3g}–{ohi:.3g} m/s")  # fmt: skip
+    # the run must end on the family's orbit (ends within 2 % of its speed range), not on
+    # another oscillation
+    same = abs(lo - olo) <= 0.02 * ohi and abs(hi - ohi) <= 0.02 * ohi
+    return text + ("" if same else " (a different oscillation)"), None, EXACT if same else PARTIAL
 
 
 def _theta_of(label):
@@ -408,6 +608,33 @@ def _shrinks(name):
     return ev
 
 
+def _merger_claim(name, direction):
+    def ev(f):
+        k = f"{name}_merger_{direction}"
+        if k not in f:
+            return "atlas not computed", None, ABSENT
+        m = f[k]
+        side = "above" if direction == "up" else "below"
+        if m is None:
+            return (f"no merger: never stable for all θ_l {side} the base value in the range",
+                    None, ABSENT)  # fmt: skip
+        half = 0.5 * f[f"{name}_atlas_spacing"]
+        text = (f"{m['value']:.4g} (± {half:.2g}: last row with folds {m['last_with_fold']:.4g}, "
+                f"first stable for all θ_l {m['first_stable']:.4g})")  # fmt: skip
+        if m["exceptions"]:
+            ex = ", ".join(f"{v:.4g}" for v in m["exceptions"])
+            text += (f"; {side} it stable for all θ_l on {m['n_beyond'] - len(m['exceptions'])}"
+                     f" of {m['n_beyond']} rows, not at {ex}")  # fmt: skip
+            return text, float(m["value"]), PARTIAL
+        return (
+            text + f"; stable for all θ_l on all {m['n_beyond']} rows {side}",
+            float(m["value"]),
+            EXACT,
+        )
+
+    return ev
+
+
 def _mu_base(f):
     mu = f["base_mu"]
     ok = abs(mu - 0.02) <= 1e-12
@@ -436,6 +663,14 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("7.1g", "7.1", "LP4 ≈ 0.55–0.6 rad", "0.575 rad", 0.575, _theta_of("LP4")),
     Claim("7.1h", "7.1", "LP3 ≈ 0.85 rad (L4 ends near 0.85)", "0.85 rad", 0.85,
           _theta_of("LP3")),
+    Claim("7.1i", "7.1", "the purple region near L3 ends in periodic motion (Fig. 5c)",
+          "periodic", None, _purple),
+    Claim("7.2b", "7.2", "Hopf case: the periodic motion's speed range (Fig. 6c)",
+          "4.52–6.56 m/s", _PAPER_CYCLE["V"], _cycle_amplitude("V")),
+    Claim("7.2c", "7.2", "Hopf case: the periodic motion's sideslip range (Fig. 6c)",
+          "−22.37° … +4.53°", _PAPER_CYCLE["beta"], _cycle_amplitude("beta")),
+    Claim("7.2d", "7.2", "Hopf case: both ranges on one periodic motion", "one orbit", None,
+          _cycle_both),
     Claim("7.3a", "7.3", "L1, L2 saddle-node curves and L3 a Hopf curve in (θ_l, V0)",
           "2 fold sheets + 1 Hopf", None, _curves("V0", 2, 1, True), "V0"),
     Claim("7.3b", "7.3", "L1 and L2 meet at a cusp CP (V0 ≈ 45, implied by the [45, 55] window)",
@@ -451,18 +686,18 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("7.3g", "7.3", "V0 ∈ [60, 82]: the structure of Fig. 4", "[60, 82] m/s", (60.0, 82.0),
           _window_claim("V0", "window_base_structure"), "V0"),
     Claim("7.3h", "7.3", "V0 > 82 m/s: LP1 and LP4 merge, stable for all θ_l", "82 m/s", 82.0,
-          _edge_claim("V0", "stable_all_above"), "V0"),
+          _merger_claim("V0", "up"), "V0"),
     Claim("7.4a", "7.4", "S_r ∈ [0, 3.3095]: the structure of Fig. 4", "[0, 3.3095] m²",
           (0.0, 3.3095), _window_claim("rudder_area", "window_base_structure"), "rudder_area"),
     Claim("7.4b", "7.4", "the unstable region shrinks as S_r grows", "shrinks", None,
           _shrinks("rudder_area"), "rudder_area"),
     Claim("7.4c", "7.4", "S_r = 3.3095 m²: LP1 and LP4 meet; stable for all θ_l above",
-          "3.3095 m²", 3.3095, _edge_claim("rudder_area", "stable_all_above"), "rudder_area"),
+          "3.3095 m²", 3.3095, _merger_claim("rudder_area", "up"), "rudder_area"),
     Claim("7.5a", "7.5", "four fold curves L1–L4 and one Hopf curve L5 in (θ_l, μ)",
           "4 fold + 1 Hopf", None, _curves("mu", 4, 1, False), "mu"),
     Claim("7.5b", "7.5", "μ = 0.02 reproduces Fig. 4", "μ = 0.02", None, _mu_base),
     Claim("7.5c", "7.5", "μ < 0.008: folds on L1 and L4 merge, stable for all θ_l", "0.008",
-          0.008, _edge_claim("mu", "stable_all_below"), "mu"),
+          0.008, _merger_claim("mu", "down"), "mu"),
     Claim("7.5d", "7.5", "μ ≈ 0.04: BT (fold L2 meets the Hopf curve L5)", "BT at 0.04", 0.04,
           _point("mu", "BT"), "mu"),
     Claim("7.5e", "7.5", "just above μ = 0.04: two Hopf points (like Fig. 8b)", "> 0.04",
@@ -474,7 +709,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("7.5h", "7.5", "raising μ acts like lowering V0 (Hopf θ_l moves the other way)",
           "opposite trends", None, _mu_like_V0, "mu"),
 )  # fmt: skip
-"""The claims of model_spec §7.1 and §7.3–7.5 (§7.2 is the time-domain check, elsewhere)."""
+"""The claims of model_spec §7.1 and §7.3–7.5, and the limit-cycle amplitude of §7.2 (the other
+§7.2 time-domain checks, points A and B, are the harness's)."""
 
 
 def _rule(c: Claim) -> str:

@@ -60,6 +60,19 @@ def paper_like_facts() -> dict:
         "mu_stable_all_below": 0.008, "mu_BT": [(0.1, 0.04)],
         "mu_window_two_HB": (0.041, 0.044), "mu_window_LP_no_HB": (0.045, 0.055),
         "mu_stable_all_above": 0.055, "mu_HB1_dtheta_dvalue": -2.0,
+        # [theta, period, V_min, V_max, beta_min, beta_max, n_unstable]: one orbit with the
+        # paper's Fig. 6c ranges (a second, smaller one next to the Hopf point)
+        "HB1_cycle": [[0.58, 8.0, 6.0, 6.3, -3.0, -1.0, 0],
+                      [0.54, 15.0, 4.52, 6.56, -22.37, 4.53, 0]],
+        "purple_run": {"theta": 0.54, "V_init": 77.0, "outcome": "periodic", "duration": 900.0,
+                       "period": 15.0, "V_range": [4.53, 6.55], "orbit_theta": 0.54,
+                       "orbit_V_range": [4.52, 6.56], "message": ""},
+        "V0_merger_up": {"value": 82.0, "last_with_fold": 81.5, "first_stable": 82.5,
+                         "n_beyond": 16, "exceptions": []},
+        "rudder_area_merger_up": {"value": 3.3095, "last_with_fold": 3.28,
+                                  "first_stable": 3.34, "n_beyond": 3, "exceptions": []},
+        "mu_merger_down": {"value": 0.008, "last_with_fold": 0.0085, "first_stable": 0.0075,
+                           "n_beyond": 4, "exceptions": []},
     }  # fmt: skip
     return f
 
@@ -71,8 +84,8 @@ def _by_id(rows):
 def test_one_row_per_claim_and_all_reproduced_on_paper_facts():
     rows = reproduction_table(paper_like_facts())
     assert [r.id for r in rows] == [c.id for c in CLAIMS]
-    assert len({r.id for r in rows}) == len(rows) == 27
-    assert {r.section for r in rows} == {"7.1", "7.3", "7.4", "7.5"}
+    assert len({r.id for r in rows}) == len(rows) == 31
+    assert {r.section for r in rows} == {"7.1", "7.2", "7.3", "7.4", "7.5"}
     bad = [(r.id, r.verdict, r.ours) for r in rows if r.verdict != REPRODUCED]
     assert not bad
 
@@ -85,7 +98,96 @@ def test_one_row_per_claim_and_all_reproduced_on_paper_facts():
         ({"LP4_theta": None}, "7.1g", NOT_REPRODUCED),
         ({"V0_LP1_curve_BT": [(0.01, 69.0)]}, "7.3c", QUALITATIVE),  # 15 % off
         ({"V0_LP1_curve_BT": []}, "7.3c", NOT_REPRODUCED),
-        ({"V0_stable_all_above": None}, "7.3h", NOT_REPRODUCED),
+        ({"V0_merger_up": None}, "7.3h", NOT_REPRODUCED),
+        (
+            {
+                "V0_merger_up": {
+                    "value": 81.0,
+                    "last_with_fold": 80.0,
+                    "first_stable": 82.0,
+                    "n_beyond": 16,
+                    "exceptions": [125.0],
+                }
+            },
+            "7.3h",
+            QUALITATIVE,
+        ),
+        (
+            {
+                "V0_merger_up": {
+                    "value": 70.0,
+                    "last_with_fold": 69.0,
+                    "first_stable": 71.0,
+                    "n_beyond": 16,
+                    "exceptions": [],
+                }
+            },
+            "7.3h",
+            QUALITATIVE,
+        ),  # 15 % off
+        ({"mu_merger_down": None}, "7.5c", NOT_REPRODUCED),
+        (
+            {
+                "rudder_area_merger_up": {
+                    "value": 2.83,
+                    "last_with_fold": 2.78,
+                    "first_stable": 2.87,
+                    "n_beyond": 8,
+                    "exceptions": [],
+                }
+            },
+            "7.4c",
+            QUALITATIVE,
+        ),
+        # cycle amplitude: speed at one orbit, sideslip at another: 7.2b/c reproduced, 7.2d not
+        (
+            {
+                "HB1_cycle": [
+                    [0.54, 15.0, 4.52, 6.56, -12.0, 2.8, 0],
+                    [0.52, 18.5, 3.4, 6.7, -22.4, 5.0, -1],
+                ]
+            },
+            "7.2d",
+            QUALITATIVE,
+        ),
+        ({"HB1_cycle": [[0.57, 9.0, 5.9, 6.3, -4.0, -0.5, 0]]}, "7.2b", QUALITATIVE),
+        ({"HB1_cycle": []}, "7.2c", NOT_REPRODUCED),
+        ({"HB1_cycle": [[0.57, 9.0, 5.9, 6.3, -4.0, -0.5, -1]]}, "7.1e", QUALITATIVE),
+        ({"purple_run": None}, "7.1i", NOT_REPRODUCED),
+        (
+            {
+                "purple_run": {
+                    "theta": 0.54,
+                    "V_init": 77.0,
+                    "outcome": "stopped",
+                    "duration": 500.0,
+                    "period": float("nan"),
+                    "V_range": [0.4, 0.5],
+                    "orbit_theta": 0.54,
+                    "orbit_V_range": [4.52, 6.56],
+                    "message": "",
+                }
+            },
+            "7.1i",
+            NOT_REPRODUCED,
+        ),
+        (
+            {
+                "purple_run": {
+                    "theta": 0.54,
+                    "V_init": 77.0,
+                    "outcome": "periodic",
+                    "duration": 900.0,
+                    "period": 3.0,
+                    "V_range": [6.0, 6.2],
+                    "orbit_theta": 0.54,
+                    "orbit_V_range": [4.52, 6.56],
+                    "message": "",
+                }
+            },
+            "7.1i",
+            QUALITATIVE,
+        ),
         ({"V0_window_base_structure": (71.0, 117.0)}, "7.3g", QUALITATIVE),
         ({"V0_window_two_LP_no_HB": None}, "7.3e", NOT_REPRODUCED),
         ({"base_n_LP": 2, "base_order": ["LP", "LP", "HB"]}, "7.1b", QUALITATIVE),
@@ -111,8 +213,12 @@ def test_each_rule(change, row, expected):
             f[k] = v
     rows = _by_id(reproduction_table(f))
     assert rows[row].verdict == expected, rows[row]
-    # the other rows are untouched by an unrelated change
+    # the other rows are untouched by an unrelated change (the cycle rows share one fact: the
+    # family's orbits)
+    cycle_rows = {"7.1e", "7.1i", "7.2b", "7.2c", "7.2d"}
     others = [r for r in rows.values() if r.id != row and r.verdict != REPRODUCED]
+    if "HB1_cycle" in change:
+        others = [r for r in others if r.id not in cycle_rows]
     assert len(others) <= 2, others
 
 
@@ -145,8 +251,8 @@ def test_markdown_table():
     rows = reproduction_table(paper_like_facts())
     md = table_markdown(rows, "T")
     assert md.startswith("# T")
-    assert "Verdicts: 27 reproduced, 0 qualitative, 0 not reproduced" in md
-    assert md.count("\n| 7.") == 27
+    assert "Verdicts: 31 reproduced, 0 qualitative, 0 not reproduced" in md
+    assert md.count("\n| 7.") == 31
 
 
 @pytest.mark.parametrize(
