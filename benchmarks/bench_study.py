@@ -2,25 +2,28 @@
 
 Run: ``.venv/bin/python benchmarks/bench_study.py [--params FILE] [--v0 77] [--orbits N]``
 
-Prints, for the study at V0 (default parameters of the spec, spec_uav.toml, unless --params):
+Prints, for the study at V0 (the shipped default set, default_uav.toml, unless --params):
 the time of each stage of :func:`validation.study.steering_study` (trim, branch, cycles) with
 its work counters, the 8 manoeuvres of the Fig. 4 regions (:func:`attractor_map`), the figures
 (Fig. 4, and Fig. 5 with its reduced-model time runs), and the
 total against the issue's budget (the whole study, two-parameter sets included, in <= 5 min).
 Baseline in the same run: the same branch with the engine's central-difference Jacobian
-instead of the model's exact complex-step one (the ratio is machine independent).
+instead of the model's exact complex-step one (the ratio is machine independent). The machine
+is shared: the load average is printed before and after, and the process CPU time beside the
+total wall time.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import tempfile
 import time
 from pathlib import Path
 
 from continuation import Problem, continue_equilibria
-from reduced_model import REDUCED_STATES, load_parameters, spec_parameters, state_index
+from reduced_model import REDUCED_STATES, default_parameters, load_parameters, state_index
 from validation.cmd_continue import _attractor_thetas
 from validation.figures import final_motion_runs, plot_fig4, plot_fig5
 from validation.study import (
@@ -36,16 +39,20 @@ BUDGET_S = 300.0
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--params", default=None, help="parameter file (default: spec_uav.toml)")
+    ap.add_argument("--params", default=None, help="parameter file (default: default_uav.toml)")
     ap.add_argument("--v0", type=float, default=77.0)
     ap.add_argument("--orbits", type=int, default=DEFAULT_CYCLE_SETTINGS.max_steps)
     args = ap.parse_args()
-    params = spec_parameters() if args.params is None else load_parameters(args.params)
+    params = default_parameters() if args.params is None else load_parameters(args.params)
 
     # warm the compiled kernels so that the first stage does not pay the JIT load
     steering_problem(params, args.v0)
+    load0 = os.getloadavg()
+    print(f"load average before: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} "
+          f"({os.cpu_count()} cores)")  # fmt: skip
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     study = steering_study(
         params,
         V0=args.v0,
@@ -92,8 +99,11 @@ def main() -> None:
           + ", ".join(f"{r.kind} -> {r.outcome_kind}" for r in runs))  # fmt: skip
     print(f"{'fig5':<10} {t_fig5:9.2f}  PNG + SVG")
     total = t_study + t_att + t_fig4 + t_runs + t_fig5
+    cpu = time.process_time() - c0
+    load1 = os.getloadavg()
     print(f"{'total':<10} {total:9.2f}  ({100 * total / BUDGET_S:.0f} % of the {BUDGET_S:g} s "
-          "budget of the whole study, two-parameter sets not included)")  # fmt: skip
+          f"budget of the whole study, two-parameter sets not included; {cpu:.1f} s CPU; load "
+          f"average after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f})")  # fmt: skip
 
     # baseline: the same branch with finite-difference Jacobians (engine default)
     prob, _, _ = steering_problem(params, args.v0)
