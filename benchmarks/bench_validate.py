@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     result = validate(params, workers=args.workers)
     wall = time.perf_counter() - t0
     print(f"{'stage':<22}{'wall [s]':>10}")
-    for k in ("continuation", "reduced_runs", "multibody_runs", "total"):
+    for k in ("continuation", "reduced_runs", "multibody_runs", "mode_checks", "total"):
         print(f"{k:<22}{result.timings.get(k, float('nan')):>10.1f}")
     print()
     print(

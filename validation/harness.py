@@ -1111,12 +1111,12 @@ def _slow_offset(
     return float(ts.channel("V")[-1]) - V_eq
 
 
-QUIET_OFFSET = math.exp(3.0)
+QUIET_OFFSET = math.e
 """Slow-mode speed offset of a quiet start, in steady tolerances (``steady_rtol * V_eq``, so
-0.4 % of V_eq): the run then creeps for about three slowest time constants before it settles,
-with an amplitude well above the integration noise, to fit the mode's rate in both witnesses
-(the multibody turn differs from the reduced one by up to a few 0.1 %, which shifts its own
-offset by as much), while the run stays a few time constants long."""
+~0.05 % of V_eq): the reduced run then creeps to the turn for about one slowest time constant
+(its own approach stays visible; the secant's error is ~1e-4 of V_eq), instead of the 4-5
+time constants from an A-like start. The multibody run still closes the gap to its own turn
+(a few 0.1 %) at its slow rate, see :data:`MULTIBODY_MARGIN`."""
 
 
 def quiet_start(study: Any, theta: float, eq: Equilibrium) -> tuple[float, float, float] | None:
@@ -1205,7 +1205,7 @@ def _candidates(
             b = region.hi if abs(a - region.lo) <= abs(a - region.hi) else region.lo
             thetas = [a + f * (b - a) for f in (0.05, 0.12, 0.3, 0.5, 0.7)]
         elif region.lo > 0:
-            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.8)]
+            thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15, 0.8, 0.9)]
         else:
             thetas = [region.lo + f * width for f in (0.5, 0.3, 0.7, 0.15)]
         fast_branch = region.lo == 0.0  # reached from the straight run, as [Y21]'s A and B

@@ -315,9 +315,10 @@ def test_cli_missing_dask_exit_2(tmp_path, capsys, monkeypatch) -> None:
 @pytest.mark.slow
 def test_cycle_region_gets_a_point_whose_runs_land_on_the_cycle() -> None:
     """The spec's uncalibrated set has a ~0.01 rad wide stable cycle stretch next to its HB1
-    (the calibrated default's is ~1e-4 rad and every turn-in brakes to rest there): the
-    chooser puts a point on it, and both the reduced and the multibody run end on the cycle
-    that the cycle continuation predicts (min/max of V and beta 3 %, period 2 %)."""
+    (a parameter set independent of the shipped default, whose cycle region the A-H suite
+    covers): the chooser puts a point on it, and both the reduced and the multibody run end
+    on the cycle that the cycle continuation predicts (min/max of V and beta 3 %, period
+    2 %)."""
     from validation.study import steering_study
 
     params = spec_parameters()

@@ -38,9 +38,9 @@ def _result(vr: H.ValidationResult, name: str) -> H.PointResult:
 
 def test_eight_points_cover_every_region(validation_result) -> None:
     """Eight points; every steady-turn region of the diagram has one, the slow large-angle
-    branch included; a cycle region has one or the notes (and the report) say why not (the
-    calibrated default's stable cycles live in a ~1e-4 rad window where every turn-in brakes
-    the aircraft to rest)."""
+    branch included; a cycle region has one, or the notes (and the report) say why not (with
+    the previous default E2 the stable cycles lived in a ~1e-4 rad window where every turn-in
+    braked the aircraft to rest)."""
     vr = validation_result
     assert [p.name for p in vr.points] == list(NAMES), vr.notes
     regions = H._regions(vr.study)
