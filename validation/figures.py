@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 
 from reduced_model import GroundModel, TestPoint, TimeSeries, classify
 from reduced_model.simulate import simulate, simulate_test_point
-from validation.study import AttractorRun, SteeringStudy
+from validation.study import AttractorRun, CycleFamily, SteeringStudy
 
 __all__ = [
     "FinalMotion",
@@ -32,6 +32,7 @@ __all__ = [
     "plot_fig4",
     "plot_fig5",
     "stability_regions",
+    "stable_cycle_window",
 ]
 
 _REGION_COLOURS = {
@@ -53,11 +54,39 @@ def _save(fig: Figure, path: Path) -> list[Path]:
     return out
 
 
+def stable_cycle_window(study: SteeringStudy, fam: CycleFamily) -> tuple[float, float] | None:
+    """θ_l interval [rad] covered by the stable orbits of a family next to its Hopf point.
+
+    The window is the run of orbits from the Hopf point on that has no trusted-unstable orbit
+    (orbits with untrusted multipliers between stable ones are bridged), up to the last
+    trusted-stable orbit of that run. When the family starts stable the window is closed at
+    the Hopf point's own θ (the first orbit is one continuation step away from it), so that
+    the cycle region meets the steady-turn region exactly there. ``None`` if no orbit of that
+    run is trusted-stable.
+    """
+    n_u = np.asarray(fam.n_unstable)
+    if n_u.size == 0:
+        return None
+    bad = np.flatnonzero(n_u > 0)
+    run = n_u[: bad[0]] if bad.size else n_u
+    ok = np.flatnonzero(run == 0)
+    if ok.size == 0:
+        return None
+    th = fam.theta[: ok[-1] + 1]
+    ends = [float(th.min()), float(th.max())]
+    if n_u[0] == 0:
+        try:
+            ends.append(study.point(fam.hopf_label).theta)
+        except KeyError:
+            pass
+    return min(ends), max(ends)
+
+
 def stability_regions(study: SteeringStudy) -> list[tuple[float, float, str]]:
     """Intervals of θ_l labelled by what is stable there: ``(theta_lo, theta_hi, kind)``.
 
     ``kind`` is ``"one stable turn"``, ``"several stable turns"``, ``"stable limit cycle"``
-    (no stable turn, but a stable orbit of a computed cycle family at that θ_l) or
+    (no stable turn, but θ_l inside :func:`stable_cycle_window` of a computed family) or
     ``"no stable turn"``. Each stable segment is monotone in θ_l (segments end at every fold),
     so the number of stable turns at θ_l is the number of stable segments whose θ range holds
     it. The intervals are contiguous: their ends are the θ ends of the segments (and of the
@@ -66,12 +95,9 @@ def stability_regions(study: SteeringStudy) -> list[tuple[float, float, str]]:
     if len(study) == 0:
         return []
     lo, hi = float(study.theta.min()), float(study.theta.max())
+    # segment θ ranges end at the θ of their bounding special points (Segment.theta_range)
     stable_ranges = [s.theta_range for s in study.segments if s.stable]
-    cycle_ranges = []
-    for fam in study.cycles:
-        if len(fam) and np.any(fam.stable):
-            th = fam.theta[fam.stable]
-            cycle_ranges.append((float(th.min()), float(th.max())))
+    cycle_ranges = [r for fam in study.cycles if (r := stable_cycle_window(study, fam))]
     cuts = {lo, hi}
     for a, b in (*stable_ranges, *cycle_ranges):
         cuts.update((min(max(a, lo), hi), min(max(b, lo), hi)))

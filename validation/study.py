@@ -284,7 +284,9 @@ class Segment:
 
     ``start``/``stop`` are branch indices (``stop`` exclusive); ``n_unstable`` is the most
     common unstable count over the segment's points away from its ends, ``uniform`` whether
-    all those points agree. θ and V ranges in rad and m/s.
+    all those points agree. θ and V ranges in rad and m/s, over the segment's branch points
+    *and* its bounding special points (which lie between branch points), so that neighbouring
+    segments' θ ranges meet exactly at the θ of the point between them.
     """
 
     label: str
@@ -568,6 +570,12 @@ def _segments(
 ) -> list[Segment]:
     k = theta.size
     cuts = [(sp.index + 1, sp.label) for sp in specials]
+    # the special points lie between branch points (index, index + 1): their own θ and V
+    # close the ranges of the segments on both sides, so that the θ ranges of neighbouring
+    # segments meet exactly at the point (the figure's regions start and end there)
+    ends = {
+        sp.label: (float(sp.p[0]), float(math.hypot(sp.x[0], sp.x[1]))) for sp in specials
+    }
     bounds = [(0, "start"), *cuts, (k, "end")]
     out = []
     for j in range(len(bounds) - 1):
@@ -576,8 +584,9 @@ def _segments(
         if b <= a:
             continue
         n_u, uniform = _interior_mode(counts, a, b)
-        th = theta[a:b]
-        vv = V[a:b]
+        extra = [ends[lab] for lab in (left, right) if lab in ends]
+        th = np.concatenate([theta[a:b], [e[0] for e in extra]])
+        vv = np.concatenate([V[a:b], [e[1] for e in extra]])
         out.append(
             Segment(
                 label=f"L{len(out) + 1}",

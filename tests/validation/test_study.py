@@ -10,6 +10,7 @@ segment and stable cycle used by the figures is confirmed by a reduced-model tim
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 from pathlib import Path
@@ -370,3 +371,32 @@ def test_registered_in_the_uavbif_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("uavbif continue: error:") and "--theta-max" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_segment_ranges_and_regions_meet_at_the_special_points(study):
+    """Segments' θ ranges include their bounding special points (which lie between branch
+    points), so the Fig. 4 regions start and end exactly at LP/HB and at the cycle window."""
+    from validation.figures import stability_regions, stable_cycle_window
+
+    at = {p.label: p.theta for p in study.special_points}
+    for seg in study.segments:
+        for lab in (seg.left, seg.right):
+            if lab in at:
+                assert min(abs(at[lab] - e) for e in seg.theta_range) <= 1e-12, (seg, lab)
+    for a, b in zip(study.segments[:-1], study.segments[1:], strict=True):
+        assert a.right == b.left
+        assert set(a.theta_range) & set(b.theta_range) == {at[a.right]}
+    (fam,) = study.cycles
+    window = stable_cycle_window(study, fam)
+    assert window is not None and window[1] == at["HB1"]  # the family starts stable at HB1
+    regions = stability_regions(study)
+    for (_, b, _), (c, _, _) in itertools.pairwise(regions):
+        assert b == c  # contiguous
+    edges = {b for _, b, _ in regions[:-1]}
+    assert edges <= set(at.values()) | set(window), (edges, at, window)
+    # right of HB1 the steady turn L4 is stable, left of it (down to the window) the cycle
+    kinds = {k for a, b, k in regions if a < at["HB1"] < b}
+    assert not kinds  # HB1 is an edge, not inside a region
+    right = next(k for a, b, k in regions if a == at["HB1"])
+    left = next(k for a, b, k in regions if b == at["HB1"])
+    assert right == "one stable turn" and left == "stable limit cycle"
