@@ -415,9 +415,9 @@ class _Solver:
     UAV's cycle family, measured), while a residual and a solve with an existing LU are cheap
     (one field evaluation per collocation point and two triangular solves). So the corrector
     is a *chord* (modified) Newton method: the Jacobian is assembled and factorised at the
-    predictor and reused over the iterations; it is refreshed (re-assembled at the current
-    iterate) when an update is not at least ``_CHORD_CONTRACTION`` times smaller than the
-    previous one.
+    predictor and reused over the iterations; when an update is not at least
+    ``_CHORD_CONTRACTION`` times smaller than the previous one it is discarded and the
+    matrix refreshed (re-assembled at the last iterate: a full Newton step from there).
 
     The caller still gets the exact linearisation at the solution: the factorisation and the
     field Jacobians ``Jx`` returned are assembled at the last-but-one iterate (within one
@@ -430,8 +430,9 @@ class _Solver:
     iterations *full* Newton would have taken from the same predictor, estimated from the
     first two updates (those of chord and full Newton agree to first order): with
     ``K = |du2| / |du1|^2`` full Newton's updates follow ``e(k+1) = K e(k)^2`` from
-    ``e(1) = |du1|`` (the step sequence is then that of full Newton up to borderline cases).
-    A correction the chord iteration fails is retried with full Newton from the predictor.
+    ``e(1) = |du1|`` (the step sequence is then that of full Newton up to borderline cases:
+    measured on the UAV's family, 2 of the first 23 steps decided differently).
+    A correction the chord iteration fails without any refresh is retried with full Newton.
     """
 
     def __init__(self, settings: Settings, counter: dict) -> None:
@@ -461,10 +462,12 @@ class _Solver:
         """
         if not self.settings.chord_newton:
             return self._iterate(col, u0, dXref, row, target, chord=False)
+        lu0 = self.counter["lu_factorizations"]
         res = self._iterate(col, u0, dXref, row, target, chord=True)
-        if res is None:
-            # a hard step (far predictor, nearly singular system): full Newton from the same
-            # predictor, so that the chord iteration never loses a step full Newton takes
+        if res is None and self.counter["lu_factorizations"] - lu0 <= 1:
+            # failed on the predictor's matrix alone (no Newton step taken): full Newton from
+            # the same predictor, so that the chord iteration does not lose a step that full
+            # Newton would take (after a refresh it has taken Newton steps already)
             logger.debug("chord corrector failed; retrying with full Newton")
             res = self._iterate(col, u0, dXref, row, target, chord=False)
         return res
@@ -496,6 +499,7 @@ class _Solver:
                 self.counter["newton_iterations"] += 1
                 if not np.all(np.isfinite(du)):
                     return None
+                u_before = u
                 u = u + du
                 norm = float(np.max(np.abs(du)))
                 tol = st.newton_tol * (1.0 + float(np.max(np.abs(u))))
@@ -521,8 +525,13 @@ class _Solver:
                     if assemblies > 2 and norm > 2.0 * exact_norm:
                         return None  # diverging with the exact Jacobian
                     exact_norm = norm
-                if not chord or (not fresh and norm > _CHORD_CONTRACTION * norms[-1]):
-                    lu = None  # full Newton, or poor contraction: a fresh matrix next
+                if chord and not fresh and norm > _CHORD_CONTRACTION * norms[-1]:
+                    # poor contraction: drop this update and take a Newton step from the
+                    # last iterate instead (a chord update that grew would lead astray)
+                    u, lu = u_before, None
+                    continue
+                if not chord:
+                    lu = None  # full Newton: a fresh matrix at every iterate
                 norms.append(norm)
         except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             # The field failed outside its domain (or SuperLU found the matrix exactly
