@@ -130,6 +130,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="time runs from a straight run at V0 to N steering angles, drawn on "
         "Fig. 4 (default 8; 0: none)",
     )
+    p.add_argument(
+        "--attractor-t-end",
+        type=_float,
+        default=3000.0,
+        metavar="S",
+        help="longest time of each of those runs; a run stops earlier once settled, and one "
+        "still moving at this time is drawn as 'not settled' (default 3000)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=run_continue)  # fmt: skip
     return p
@@ -222,6 +230,11 @@ def run_continue(args: argparse.Namespace) -> int:
         raise _usage_error(f"--theta-max {args.theta_max:g} rad is outside (0, pi/2]")
     if not 0.0 <= args.v_floor < V0:
         raise _usage_error(f"--v-floor {args.v_floor:g} m/s must be in [0, V0 = {V0:g})")
+    if not 10.0 <= args.attractor_t_end <= 20000.0:
+        raise _usage_error(
+            f"--attractor-t-end {args.attractor_t_end:g} s is outside the allowed range "
+            "[10, 20000] s"
+        )
     if args.attractor_runs < 0:
         raise _usage_error(f"--attractor-runs must be >= 0, got {args.attractor_runs}")
     out = prepare_out_dir(args.out)
@@ -262,8 +275,11 @@ def run_continue(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print("uavbif continue: time runs for the Fig. 4 regions", file=sys.stderr,
                       flush=True)  # fmt: skip
+            t_att = time.perf_counter()
             runs = attractor_map(study, _attractor_thetas(study, args.attractor_runs),
+                                 t_end=args.attractor_t_end, workers=2,
                                  progress=None if args.quiet else _Progress())  # fmt: skip
+            doc["attractor_wall_time_s"] = time.perf_counter() - t_att
             doc["attractor_runs"] = [r.to_dict() for r in runs]
             write_json(doc, out / "special_points.json")  # rewritten with the runs
         files += plot_fig4(study, out / "fig4.png", attractors=runs)

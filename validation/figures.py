@@ -24,7 +24,13 @@ from matplotlib.figure import Figure
 
 from reduced_model import GroundModel, TestPoint, TimeSeries, classify
 from reduced_model.simulate import simulate, simulate_test_point
-from validation.study import AttractorRun, CycleFamily, SteeringStudy
+from validation.study import (
+    NOT_SETTLED,
+    OFF_BRANCH,
+    AttractorRun,
+    CycleFamily,
+    SteeringStudy,
+)
 
 __all__ = [
     "FinalMotion",
@@ -130,7 +136,8 @@ _ATTRACTOR_STYLE = {
     "liftoff": ("x", "#d7191c"),
     "rollover": ("x", "#67001f"),
     "stopped": ("v", "0.35"),
-    "transient": ("P", "#fdae61"),
+    NOT_SETTLED: ("o", "0.45"),
+    OFF_BRANCH: ("P", "#fdae61"),
 }
 _SEGMENT_COLOURS = ("#1a9641", "#2c7bb6", "#a6611a", "#018571", "#5e3c99", "#e66101")
 
@@ -155,7 +162,9 @@ def plot_fig4(
     The θ_l axis is shaded by :func:`stability_regions`. When ``attractors`` (from
     :func:`validation.study.attractor_map`) are given, each manoeuvre is drawn as a marker at
     its start (θ_l, V_init), coloured by where it ended (a segment label such as L1, a limit
-    cycle, or a failure such as a wheel lift-off), joined by a dotted line to its final speed.
+    cycle, or a failure such as a wheel lift-off), joined by a thin line to its final speed
+    (solid when the run settled, dotted and with a hollow grey marker when it had not settled
+    by its last time: :data:`~validation.study.NOT_SETTLED` runs are never given a segment).
 
     Parameters
     ----------
@@ -213,7 +222,13 @@ def plot_fig4(
     seen: set[str] = set()
     for run in attractors:
         m, c = _attractor_style(run.attractor)
-        ax.plot([run.theta, run.theta], [run.V_init, run.V_final], ":", color=c, lw=0.8, zorder=4)
+        # a run that settled is joined to its end by a thin solid line; one still moving at
+        # its last time (its own class, never a segment) by a dotted line to where it was
+        moving = run.attractor == NOT_SETTLED
+        ax.plot([run.theta, run.theta], [run.V_init, run.V_final], ":" if moving else "-",
+                color=c, lw=0.8, zorder=4)  # fmt: skip
+        what = (f"not settled by t = {run.t_final:.0f} s" if moving and np.isfinite(run.t_final)
+                else run.attractor)  # fmt: skip
         ax.plot(
             run.theta,
             run.V_init,
@@ -221,8 +236,9 @@ def plot_fig4(
             color=c,
             ms=8,
             mew=2,
+            mfc="none" if moving else c,
             zorder=8,
-            label=None if run.attractor in seen else f"start at V_init → {run.attractor}",
+            label=None if run.attractor in seen else f"start at V_init → {what}",
         )
         ax.plot(run.theta, run.V_final, ".", color=c, ms=5, zorder=8)  # fmt: skip
         seen.add(run.attractor)

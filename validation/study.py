@@ -46,6 +46,8 @@ from validation._arrays import freeze_fields
 __all__ = [
     "DEFAULT_BRANCH_SETTINGS",
     "DEFAULT_CYCLE_SETTINGS",
+    "NOT_SETTLED",
+    "OFF_BRANCH",
     "STEERING_SHARE_THRESHOLD",
     "AttractorRun",
     "Confirmation",
@@ -573,9 +575,7 @@ def _segments(
     # the special points lie between branch points (index, index + 1): their own θ and V
     # close the ranges of the segments on both sides, so that the θ ranges of neighbouring
     # segments meet exactly at the point (the figure's regions start and end there)
-    ends = {
-        sp.label: (float(sp.p[0]), float(math.hypot(sp.x[0], sp.x[1]))) for sp in specials
-    }
+    ends = {sp.label: (float(sp.p[0]), float(math.hypot(sp.x[0], sp.x[1]))) for sp in specials}
     bounds = [(0, "start"), *cuts, (k, "end")]
     out = []
     for j in range(len(bounds) - 1):
@@ -1017,15 +1017,27 @@ def confirm_cycle(
     )
 
 
+NOT_SETTLED = "not settled"
+"""Attractor class of a run that was still moving at its last time (neither steady nor
+periodic over the settle window): it is *not* attributed to any segment."""
+
+OFF_BRANCH = "steady off branch"
+"""Attractor class of a run that settled to a steady turn not on any stable segment (within
+2 % + 0.2 m/s in speed): a steady state the computed branch does not contain."""
+
+
 @dataclass(frozen=True)
 class AttractorRun:
     """Where one steering manoeuvre ends (for the regions of Fig. 4).
 
     A straight run at ``V_init`` (thrust trimmed at the study's V0) steered to ``theta`` [rad]
     at ``t_step``; ``attractor`` is the label of the stable segment whose steady turn it ends
-    on (``"L1"``...), ``"periodic"`` (a limit cycle), ``"transient"`` (not settled, or settled
-    away from every stable segment), or the failed run's status (``"liftoff"``, ``"rollover"``,
-    ``"stopped"``, ...). ``V_final`` [m/s] is the last speed; ``message`` the classifier's verdict.
+    on (``"L1"``...; only for a run classified steady), ``"periodic"`` (a limit cycle),
+    :data:`NOT_SETTLED` (still moving at ``t_final``), :data:`OFF_BRANCH` (steady, but on no
+    stable segment), or the failed run's status (``"liftoff"``, ``"rollover"``, ``"stopped"``,
+    ...). ``V_final`` [m/s] is the last speed, ``t_final`` [s] the time the run ended (early
+    once settled), ``outcome`` the classifier's kind (``steady``, ``periodic``, ``transient``,
+    ``failed``) and ``message`` its verdict.
     """
 
     theta: float
@@ -1033,9 +1045,18 @@ class AttractorRun:
     attractor: str
     V_final: float
     message: str
+    t_final: float = math.nan
+    outcome: str = ""
+
+    @property
+    def settled(self) -> bool:
+        """True when the run ended steady or periodic (not failed, not still moving)."""
+        return self.outcome in ("steady", "periodic")
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["settled"] = self.settled
+        return d
 
 
 def _speeds_at(study: SteeringStudy, seg: Segment, theta: float) -> float:
@@ -1045,56 +1066,103 @@ def _speeds_at(study: SteeringStudy, seg: Segment, theta: float) -> float:
     return float(np.interp(theta, th[order], V[order]))
 
 
-def attractor_map(
-    study: SteeringStudy,
-    thetas: np.ndarray | list[float],
-    V_inits: np.ndarray | list[float] | None = None,
-    t_end: float = 500.0,
-    t_step: float = 1.0,
-    window: float = 60.0,
-    progress: ProgressFn | None = None,
-) -> tuple[AttractorRun, ...]:
-    """Final motion of steering manoeuvres over a grid of (θ_l, V_init) ([Y21] Fig. 4 regions).
+def _attractor_task(
+    args: tuple[AircraftParameters, float, float, float, float, float, float],
+) -> tuple[bool, str, str, str, float, float]:
+    """One manoeuvre of :func:`attractor_map` (module level: runs in a worker process).
 
-    Each run is a reduced-model :class:`~reduced_model.TestPoint` (straight run at ``V_init``,
-    step to θ_l at ``t_step``, thrust of the study's V0), stopped early once settled for
-    ``window`` seconds. A steady end is attributed to the stable segment whose speed at that θ_l
-    is nearest to the final speed, if within 2 % + 0.2 m/s. ``V_inits`` defaults to ``[V0]``
-    (the paper's "starting from high speed").
+    Returns ``(success, run status, outcome kind, outcome message, V_final, t_final)``.
     """
     from reduced_model import TestPoint, classify
     from reduced_model.simulate import simulate_test_point
 
+    params, V0, V_init, theta, t_step, t_end, window = args
+    tp = TestPoint(V0=V0, V_init=V_init, steer_angle=theta, t_step=t_step)
+    ts = simulate_test_point(params, tp, t_end=t_end, sample_period=0.1,
+                             stop_when_settled=True, settle_window=window)  # fmt: skip
+    oc = classify(ts, window=min(window, max(ts.duration - t_step, 1e-3)))
+    return (bool(ts.success), ts.status.label, str(oc.kind), oc.message,
+            float(ts.final("V")), float(ts.t[-1]))  # fmt: skip
+
+
+def _attractor_label(study: SteeringStudy, theta: float, result: tuple) -> str:
+    """The attractor class of one finished run (see :class:`AttractorRun`)."""
+    success, status, kind, _msg, V_fin, _t = result
+    if not success:
+        return status
+    if kind == "periodic":
+        return "periodic"
+    if kind != "steady":
+        return NOT_SETTLED
+    label, best = OFF_BRANCH, math.inf
+    for seg in study.segments:
+        a, b = seg.theta_range
+        if not seg.stable or not a <= theta <= b:
+            continue
+        d = abs(_speeds_at(study, seg, theta) - V_fin)
+        if d < best and d <= 0.02 * V_fin + 0.2:
+            best, label = d, seg.label
+    return label
+
+
+def attractor_map(
+    study: SteeringStudy,
+    thetas: np.ndarray | list[float],
+    V_inits: np.ndarray | list[float] | None = None,
+    t_end: float = 3000.0,
+    t_step: float = 1.0,
+    window: float = 60.0,
+    progress: ProgressFn | None = None,
+    workers: int = 2,
+) -> tuple[AttractorRun, ...]:
+    """Final motion of steering manoeuvres over a grid of (θ_l, V_init) ([Y21] Fig. 4 regions).
+
+    Each run is a reduced-model :class:`~reduced_model.TestPoint` (straight run at ``V_init``,
+    step to θ_l at ``t_step``, thrust of the study's V0), stopped as soon as it has been
+    settled (steady or periodic) for ``window`` seconds, at the latest at ``t_end`` [s]: the
+    default 3000 s covers the long decelerating transients from 77 m/s into the slow turns and
+    cycles (1500–3000 s near the cycle window of the shipped set). A run classified *steady* is
+    attributed to the stable segment whose speed at that θ_l is nearest to the final speed, if
+    within 2 % + 0.2 m/s; a run still moving at ``t_end`` is :data:`NOT_SETTLED`, never a
+    segment. ``V_inits`` defaults to ``[V0]`` (the paper's "starting from high speed").
+
+    ``workers`` > 1 runs the manoeuvres in that many processes (spawn start method: a script
+    calling this must guard its entry with ``if __name__ == "__main__":``); the result order is
+    the grid order (V_init outer, θ inner) either way.
+    """
+    if not (math.isfinite(t_end) and t_end > t_step):
+        raise ValueError(f"t_end must be finite and > t_step = {t_step:g} s, got {t_end!r}")
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1, got {workers!r}")
     V_inits = [study.V0] if V_inits is None else list(V_inits)
-    stable = [s for s in study.segments if s.stable]
+    grid = [(float(V), float(th)) for V in V_inits for th in thetas]
+    tasks = [(study.params, study.V0, V, th, t_step, t_end, window) for V, th in grid]
+    results: list[tuple] = []
+
+    def done(res: tuple, k: int) -> None:
+        results.append(res)
+        if progress is not None:
+            progress("attractors", len(results), grid[k][1], res[4])
+
+    n_proc = min(int(workers), len(tasks))
+    if n_proc > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawn, not fork (as validation.harness): a forked child can inherit a lock held by
+        # another thread of the parent; numba's disk cache keeps a fresh worker cheap
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=n_proc, mp_context=ctx) as pool:
+            for k, res in enumerate(pool.map(_attractor_task, tasks)):
+                done(res, k)
+    else:
+        for k, task in enumerate(tasks):
+            done(_attractor_task(task), k)
     out = []
-    n = 0
-    for V_init in V_inits:
-        for theta in thetas:
-            tp = TestPoint(V0=study.V0, V_init=float(V_init), steer_angle=float(theta),
-                           t_step=t_step)  # fmt: skip
-            ts = simulate_test_point(study.params, tp, t_end=t_end, sample_period=0.1,
-                                     stop_when_settled=True, settle_window=window)  # fmt: skip
-            oc = classify(ts, window=min(window, max(ts.duration - t_step, 1e-3)))
-            V_fin = float(ts.final("V"))
-            if not ts.success:
-                kind = ts.status.label
-            elif str(oc.kind) == "periodic":
-                kind = "periodic"
-            else:
-                kind = "transient"
-                best = math.inf
-                for seg in stable:
-                    a, b = seg.theta_range
-                    if not a <= theta <= b:
-                        continue
-                    d = abs(_speeds_at(study, seg, float(theta)) - V_fin)
-                    if d < best and d <= 0.02 * V_fin + 0.2:
-                        best, kind = d, seg.label
-            out.append(AttractorRun(float(theta), float(V_init), kind, V_fin, oc.message))
-            n += 1
-            if progress is not None:
-                progress("attractors", n, float(theta), V_fin)
+    for (V_init, theta), res in zip(grid, results, strict=True):
+        label = _attractor_label(study, theta, res)
+        out.append(AttractorRun(theta, V_init, label, res[4], res[3], t_final=res[5],
+                                outcome=res[2]))  # fmt: skip
     return tuple(out)
 
 

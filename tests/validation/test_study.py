@@ -347,6 +347,25 @@ def test_full_study_with_figures(tmp_path):
     assert plot_fig4(s, tmp_path / "f4.png") and plot_fig5(runs, tmp_path / "f5.png")
 
 
+def test_attractor_labels_only_settled_runs_land_on_a_segment(study):
+    """The classes of a finished run: a run still moving at its last time is 'not settled'
+    even when its speed happens to match a stable segment there; only a steady run gets a
+    segment, and a steady run off every stable segment is 'steady off branch'."""
+    from validation.study import NOT_SETTLED, OFF_BRANCH, _attractor_label
+
+    theta = 0.003
+    V_l1 = study.speed_at_theta(theta, near_V=76.0)
+    assert _attractor_label(study, theta, (True, "completed", "steady", "", V_l1, 900.0)) == "L1"
+    moving = (True, "completed", "transient", "not settled by t = 500 s", V_l1, 500.0)
+    assert _attractor_label(study, theta, moving) == NOT_SETTLED
+    off = (True, "completed", "steady", "", 0.5 * V_l1, 900.0)
+    assert _attractor_label(study, theta, off) == OFF_BRANCH
+    assert _attractor_label(study, theta, (False, "liftoff", "failed", "", 60.0, 3.0)) == "liftoff"
+    per = (True, "completed", "periodic", "", V_l1, 900.0)
+    assert _attractor_label(study, theta, per) == "periodic"
+
+
+@pytest.mark.slow
 def test_attractor_runs_for_fig4(study, tmp_path):
     """Two manoeuvres from a straight run at V0: a small step ends on the fast stable branch
     L1 (at the branch's speed for that angle); a 0.1 rad step lifts the inner main wheel (the
@@ -354,9 +373,10 @@ def test_attractor_runs_for_fig4(study, tmp_path):
     from validation.figures import plot_fig4
     from validation.study import attractor_map
 
-    runs = attractor_map(study, [0.003, 0.1], t_end=500.0)
+    runs = attractor_map(study, [0.003, 0.1])
     fast, big = runs
-    assert fast.attractor == "L1", fast.message
+    assert fast.settled and fast.attractor == "L1", fast.message
+    assert fast.t_final < 3000.0  # stopped once settled
     V_branch = study.speed_at_theta(0.003, near_V=76.0)
     assert abs(fast.V_final - V_branch) < 0.02 * V_branch
     assert big.attractor == "liftoff", big.message
