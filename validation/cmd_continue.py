@@ -10,8 +10,9 @@ Writes into ``--out DIR``:
 * ``special_points.json``: one object per special point (kind, label, parameter values by
   name, V, l1/omega/criticality/mode for Hopf points, converged), the segments L1.., the cycle
   families and the status of every stage;
-* ``cycles.csv`` (when cycles were computed): one row per orbit (θ, period, stability, V/β/r
-  min, max, mean);
+* ``cycles.csv`` (when cycles were computed): one row per orbit (θ, period, ``stability`` as
+  a word ``stable``/``unstable``/``unknown`` as in the JSON, ``n_unstable``, V/β/r min, max,
+  mean);
 * ``fig4.png/.svg`` (linear θ axis), ``fig4_log.png/.svg`` (logarithmic θ axis), with the
   final motion of ``--attractor-runs`` manoeuvres from a straight run at V0 (also listed in
   ``special_points.json`` under ``attractor_runs``), and ``fig5.png/.svg`` (ground tracks of
@@ -181,9 +182,14 @@ def write_branch_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
 
 
 def write_cycles_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """``cycles.csv`` from :meth:`CycleFamily.to_rows` of every family."""
-    names = ["hopf", "theta", "period", "stable", "V_min", "V_max", "V_mean", "beta_min",
-             "beta_max", "beta_mean", "r_min", "r_max", "r_mean"]  # fmt: skip
+    """``cycles.csv`` from :meth:`CycleFamily.to_rows` of every family.
+
+    The ``stability`` column is a word, as in ``special_points.json``: ``stable``,
+    ``unstable`` or ``unknown`` (the Floquet multipliers were not trusted, ``n_unstable`` -1):
+    an untrusted orbit must not read as unstable.
+    """
+    names = ["hopf", "theta", "period", "stability", "n_unstable", "V_min", "V_max", "V_mean",
+             "beta_min", "beta_max", "beta_mean", "r_min", "r_max", "r_mean"]  # fmt: skip
     units = {"theta": "rad", "period": "s", "V_min": "m/s", "V_max": "m/s", "V_mean": "m/s",
              "beta_min": "deg", "beta_max": "deg", "beta_mean": "deg", "r_min": "rad/s",
              "r_max": "rad/s", "r_mean": "rad/s"}  # fmt: skip
@@ -195,9 +201,7 @@ def write_cycles_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
             out = []
             for n in names:
                 v = row[n]
-                out.append(
-                    f"{v:.10g}" if isinstance(v, float) else (int(v) if n == "stable" else v)
-                )
+                out.append(f"{v:.10g}" if isinstance(v, float) else v)
             w.writerow(out)
     return path
 

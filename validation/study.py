@@ -371,7 +371,9 @@ class CycleFamily:
         return "unknown" if n < 0 else ("stable" if n == 0 else "unstable")
 
     def to_rows(self) -> list[dict[str, Any]]:
-        """One plain row per orbit."""
+        """One plain row per orbit: the statistics, ``stability`` (``"stable"``,
+        ``"unstable"`` or ``"unknown"``), ``n_unstable`` (-1 when unknown) and ``stable``
+        (true/false, ``None`` when unknown)."""
         keys = (
             "theta", "period", "V_min", "V_max", "V_mean", "beta_min", "beta_max",
             "beta_mean", "r_min", "r_max", "r_mean",
@@ -380,7 +382,8 @@ class CycleFamily:
         for k in range(len(self)):
             row: dict[str, Any] = {"hopf": self.hopf_label}
             row.update({key: float(getattr(self, key)[k]) for key in keys})
-            row["stable"] = bool(self.stable[k])
+            # None (JSON null) when the multipliers are untrusted: not "unstable"
+            row["stable"] = bool(self.stable[k]) if self.stability_known[k] else None
             row["n_unstable"] = int(self.n_unstable[k])
             row["stability"] = self.stability_label(k)
             rows.append(row)

@@ -420,3 +420,26 @@ def test_segment_ranges_and_regions_meet_at_the_special_points(study):
     right = next(k for a, b, k in regions if a == at["HB1"])
     left = next(k for a, b, k in regions if b == at["HB1"])
     assert right == "one stable turn" and left == "stable limit cycle"
+
+
+def test_cycles_csv_stability_is_a_word_consistent_with_the_json(tmp_path):
+    """An orbit with untrusted multipliers is 'unknown' in cycles.csv and the JSON, never 0."""
+    from validation.cmd_continue import write_cycles_csv
+    from validation.study import CycleFamily
+
+    n_u = np.array([0, 2, -1])
+    z = np.array([1.0, 2.0, 3.0])
+    fam = CycleFamily(
+        hopf_label="HB1", branch=None, theta=np.array([0.5, 0.51, 0.52]), period=z,
+        n_unstable=n_u, stable=n_u == 0, V_min=z, V_max=z, V_mean=z, beta_min=z, beta_max=z,
+        beta_mean=z, r_min=z, r_max=z, r_mean=z, status="ok", message="",
+    )  # fmt: skip
+    doc = json.loads(json.dumps(fam.to_dict()))
+    assert [o["stability"] for o in doc["orbits"]] == ["stable", "unstable", "unknown"]
+    assert [o["stable"] for o in doc["orbits"]] == [True, False, None]
+    write_cycles_csv(fam.to_rows(), tmp_path / "cycles.csv")
+    with (tmp_path / "cycles.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["stability"] for r in rows] == [o["stability"] for o in doc["orbits"]]
+    assert [int(r["n_unstable"]) for r in rows] == [0, 2, -1]
+    assert "stable" not in rows[0]
