@@ -22,7 +22,18 @@ two calls (DS > 0 and DS < 0). Special points are compared, not step sequences: 
 branches, CP/BT/ZH/GH on curves (AUTO labels a double Hopf as ZH); AUTO's duplicate labels
 are merged by parameter value. The location difference of a matched pair is the largest
 absolute difference over the free parameters and the state components (AUTO's text output
-carries about 11 significant digits).
+carries about 11 significant digits); both are printed per point.
+
+Tolerances are the same on both sides (``_TOL``, ``_MAX_IT``): corrector 1e-10 (EPSL = EPSU),
+location 1e-10 (EPSS) in at most 30 iterations (ITMX); same ds and DSMAX; ILP = 0 on AUTO's
+curves (folds of a curve are compared by neither code). The steps each code took are printed.
+
+A cusp point CP is checked against its defining system independently of both codes
+(:func:`cusp_residuals`), and AUTO's CP is refined by Newton on that system
+(:func:`refine_cusp`): AUTO locates a CP on a second-difference test function whose rounding
+error, over the weak cusp of the UAV fold curve, leaves AUTO's state about 1e-4 off whatever
+its constants (docs/performance.md, section 2). The table shows the maximum difference as AUTO
+reports its points and after that refinement.
 
 Problems: the UAV's 77 m/s steering branch in θ_l (both parameter sets, spec and shipped
 default) with its LP and HB points and the fold curve from LP1 in (θ_l, V0); and the small
@@ -31,7 +42,8 @@ Brusselator (HB), the cusp (two LPs, fold curve with CP), Bogdanov-Takens (LP an
 Hopf curves with BT).
 
 Last line: ``time ratio ours/AUTO: X, special points: n ours / m AUTO, max location
-difference: d`` for the UAV problems (spec + default parameters; X over the callback path).
+difference: d`` for the UAV problems (spec + default parameters; X over the callback path; d
+with AUTO's CP refined, the raw d on the line above; inf when a point is unmatched).
 """
 
 from __future__ import annotations
