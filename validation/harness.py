@@ -1758,6 +1758,7 @@ def validate(
     dask_address: str | None = None,
     break_tyres: float | None = None,
     progress: Callable[[str], None] | None = None,
+    mode_checks: bool = True,
 ) -> ValidationResult:
     """The whole harness: diagram, points, witnesses, checks (no files; see report.py).
 
@@ -1783,6 +1784,9 @@ def validate(
         Scale the multibody model's lateral tyre curves (a deliberately broken witness).
     progress : callable, optional
         One line per event (stage, candidate, point finished).
+    mode_checks : bool
+        Run the kicked dominant-mode checks (:func:`validation.modes.run_mode_checks`) into
+        the mode summary (default); False leaves it empty (the points' checks only).
     """
     from .study import steering_study
 
@@ -1837,10 +1841,12 @@ def validate(
             say(f"point {res.point.name}: {verdict} {res.reason}".rstrip())
         timings["multibody_runs"] = time.perf_counter() - t2
         t3 = time.perf_counter()
-        say("dominant modes: kicking steady turns (both models)")
-        mode_summary, _ = run_mode_checks(study, map_fn=ex.map, break_tyres=break_tyres)
-        for c in mode_summary:
-            say(f"  {c.name}: {'pass' if c.passed else 'FAIL'}")
+        mode_summary: Sequence[Check] = ()
+        if mode_checks:
+            say("dominant modes: kicking steady turns (both models)")
+            mode_summary, _ = run_mode_checks(study, map_fn=ex.map, break_tyres=break_tyres)
+            for c in mode_summary:
+                say(f"  {c.name}: {'pass' if c.passed else 'FAIL'}")
         timings["mode_checks"] = time.perf_counter() - t3
     results = tuple(results_by_name[q.name] for q in pts)
     timings["reduced_runs"] += sum(r.wall_time.get("reduced", 0.0) for r in results) / max(
@@ -1848,7 +1854,7 @@ def validate(
     )
     summary = list(mode_summary)
     n_modes = sum(1 for c in summary if c.name.startswith("dominant_mode"))
-    if n_modes < 3:
+    if mode_checks and n_modes < 3:
         notes.append(f"dominant-mode check at {n_modes} steady turns (3 wanted)")
     timings["total"] = time.perf_counter() - t0
     return ValidationResult(study, tuple(pts), results, tuple(summary), tuple(notes), timings)

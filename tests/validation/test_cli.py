@@ -290,14 +290,15 @@ def test_simulate_both_models_overlay(cli, tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# uavbif validate --dask local: the same results as the process pool
+# validate on a local Dask cluster: the same results as the process pool
 # ---------------------------------------------------------------------------------------------
-def _agreement_without_timings(path: Path) -> list[dict]:
-    """The points of an agreement.json without their wall times, NaN as a comparable text."""
-    data = json.loads(path.read_text(), parse_constant=lambda c: f"<{c}>")
+def _plain(d):
+    """A validate result as JSON text and back (NaN as comparable text), without timings."""
+    data = json.loads(json.dumps(d), parse_constant=lambda c: f"<{c}>")
     for p in data["points"]:
         p.pop("wall_time")
-    return data["points"]
+    data.pop("timings")
+    return data
 
 
 def _same(a, b, where: str = "") -> list[str]:
@@ -311,40 +312,57 @@ def _same(a, b, where: str = "") -> list[str]:
     if isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             return [f"{where}: lengths {len(a)} != {len(b)}"]
-        return [
-            d
-            for i, (x, y) in enumerate(zip(a, b, strict=True))
-            for d in _same(x, y, f"{where}[{i}]")
-        ]
+        pairs = enumerate(zip(a, b, strict=True))
+        return [d for i, (x, y) in pairs for d in _same(x, y, f"{where}[{i}]")]
     num = (int, float)
     if isinstance(a, num) and isinstance(b, num) and not isinstance(a, bool):
         return [] if math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12) else [f"{where}: {a} != {b}"]
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
-def test_validate_dask_local_equals_process_pool(cli, tmp_path):
-    """Two cheap user points (short runs) through a local Dask cluster and through the default
-    process pool: the same outcomes, checks and numbers."""
-    pytest.importorskip("dask.distributed", reason="the optional extra uavbif[dask]")
-    # Two small-circle turns of the slow branch (the runs settle within ~100 s); what they
-    # land on does not matter here, only that both executors give the same rows.
-    pts = tmp_path / "points.csv"
-    pts.write_text("name, steer_angle, V_init\nP, 0.71, 4.14\nQ, 0.76, 3.98\n")
-    common = ("--points", str(pts), "--t-end", "150", "--workers", "2", "--quiet")
-    pool = cli("validate", *common, "--out", str(tmp_path / "pool"))
-    assert pool.returncode in (0, 1), pool.stderr
+@pytest.fixture(scope="module")
+def quiet_dask_teardown():
+    """Shutting a LocalCluster down can warn about worker processes or comms still closing
+    (and leave sockets to the garbage collector); those are about teardown, not about the
+    results compared here, so they are ignored inside the Dask tests only."""
     with warnings.catch_warnings():
-        # Shutting a LocalCluster down can warn about worker processes or comms still
-        # closing; those are about teardown, not about the results compared here.
         warnings.filterwarnings("ignore", module=r"distributed(\..*)?")
         warnings.filterwarnings("ignore", category=ResourceWarning)
-        dsk = cli("validate", *common, "--dask", "local", "--out", str(tmp_path / "dask"))
-    assert dsk.returncode == pool.returncode, dsk.stderr
-    a = _agreement_without_timings(tmp_path / "pool" / "agreement.json")
-    b = _agreement_without_timings(tmp_path / "dask" / "agreement.json")
-    assert [p["name"] for p in a] == ["P", "Q"]
+        yield
+
+
+def test_dask_executor_map_and_imap(quiet_dask_teardown):
+    """The executor behind --dask keeps map's input order and yields every imap result."""
+    pytest.importorskip("dask.distributed", reason="the optional extra uavbif[dask]")
+    from validation.harness import _Executor
+
+    items = [(2, k) for k in range(6)]
+    with _Executor(2, "local") as ex:
+        assert ex.map(pow, items) == [2**k for k in range(6)]
+        assert sorted(ex.imap_unordered(pow, items)) == [2**k for k in range(6)]
+
+
+def test_validate_dask_local_equals_process_pool(tmp_path, quiet_dask_teardown):
+    """Two cheap user points from a points file (short runs) through a local Dask cluster and
+    through the default process pool: the same outcomes, checks and numbers."""
+    pytest.importorskip("dask.distributed", reason="the optional extra uavbif[dask]")
+    from validation.harness import read_points_file, validate
+    from validation.study import steering_study
+
+    params = default_parameters()
+    study = steering_study(params, 77.0, cycles=False)  # shared: the executors run the points
+    # Two small-circle turns of the slow branch (the runs settle within ~100 s); what they
+    # land on does not matter here, only that both executors give the same rows.
+    pts_file = tmp_path / "points.csv"
+    pts_file.write_text("name, steer_angle, V_init\nP, 0.71, 4.14\nQ, 0.76, 3.98\n")
+    pts = read_points_file(pts_file)
+    kw = {"study": study, "points": pts, "t_end": 150.0, "workers": 2, "mode_checks": False}
+    pool = validate(params, **kw)
+    dsk = validate(params, dask_address="local", **kw)
+    a, b = _plain(pool.to_dict()), _plain(dsk.to_dict())
+    assert [p["name"] for p in a["points"]] == ["P", "Q"]
     assert not _same(a, b), _same(a, b)
     # the runs really happened on both paths (not an empty result)
-    for p in b:
-        assert p["reduced"]["t_end"] > 10.0 and p["multibody"]["t_end"] > 10.0
-        assert p["checks"]
+    for r in dsk.results:
+        assert r.reduced_run.t[-1] > 10.0 and r.multibody_run.t[-1] > 10.0
+        assert r.checks
