@@ -320,11 +320,12 @@ def _same(a, b, where: str = "") -> list[str]:
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def quiet_dask_teardown():
     """Shutting a LocalCluster down can warn about worker processes or comms still closing
     (and leave sockets to the garbage collector); those are about teardown, not about the
-    results compared here, so they are ignored inside the Dask tests only."""
+    results compared here, so they are ignored inside the Dask tests only (function scope:
+    pytest restores its own filters around every test)."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", module=r"distributed(\..*)?")
         warnings.filterwarnings("ignore", category=ResourceWarning)
