@@ -645,6 +645,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\nspecial points (free parameters; ours then AUTO's nearest of the same kind):")
     print("\n".join(details))
     ratio = tot["ours"] / tot["auto"] if tot["auto"] > 0 else math.nan
+    if not any(c.uav for c in cases):  # --only without a UAV case: no UAV figures
+        tot.update(d=math.nan, d_ref=math.nan, dp=math.nan, dx=math.nan)
     print(
         f"tolerances, both codes: corrector {_TOL:g}, special-point location {_TOL:g} in at "
         f"most {_MAX_IT} iterations; AUTO's points read back from its text output (about 11 "
