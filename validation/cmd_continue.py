@@ -115,7 +115,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         type=_positive_int,
         default=None,
         metavar="N",
-        help="orbits per cycle family (default: the library's setting, 80)",
+        help="orbits per cycle family (default: the library's setting, 110)",
     )
     p.add_argument("--no-plots", action="store_true", help="write the CSV and JSON only")
     p.add_argument(

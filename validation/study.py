@@ -45,7 +45,9 @@ from validation._arrays import freeze_fields
 
 __all__ = [
     "DEFAULT_BRANCH_SETTINGS",
+    "DEFAULT_CYCLE_NTST",
     "DEFAULT_CYCLE_SETTINGS",
+    "DEFAULT_PERIOD_BOUND_FACTOR",
     "NOT_SETTLED",
     "OFF_BRANCH",
     "STEERING_SHARE_THRESHOLD",
@@ -76,11 +78,26 @@ DEFAULT_BRANCH_SETTINGS = Settings(ds=1e-3, ds_max=0.05, max_steps=4000)
 θ_l, so it is dominated by the speed: ds_max = 0.05 means at most ~0.05 m/s of speed change per
 step, which resolves the flat folds at θ_l ≈ 0.0035–0.0094 rad (see docs of the study tests)."""
 
-DEFAULT_CYCLE_SETTINGS = Settings(ds=0.05, ds_max=2.0, max_steps=80)
-"""Step control of the periodic-orbit families (first orbit amplitude 0.05 in L2 norm). With
-the spec defaults the family from the steering Hopf point is a canard-like explosion at almost
-fixed θ_l ≈ 0.1748 rad whose period grows by only ~0.05 s per orbit, at ~0.4 s of wall time per
-orbit: 80 orbits reach a period of ~27 s (V 7.6–10.6 m/s)."""
+DEFAULT_CYCLE_SETTINGS = Settings(ds=0.05, ds_max=2.0, max_steps=110)
+"""Step control of the periodic-orbit families (first orbit amplitude 0.05 in L2 norm), used
+with :data:`DEFAULT_CYCLE_NTST` intervals. Shipped set F4 at 77 m/s: the stable family from
+HB1 (θ 0.578) grows into a relaxation-like orbit whose θ step shrinks to ~2e-4 rad per orbit
+past θ ≈ 0.538; 110 orbits reach θ ≈ 0.519 (period ≈ 19 s, V ≈ 3.2–6.7 m/s), the stable
+window the time runs confirm, in ~45 s of wall time on a loaded 2-core machine. With the spec
+set the family from its steering Hopf point is a canard-like explosion at almost fixed
+θ_l ≈ 0.1748 rad whose period grows by only ~0.05 s per orbit."""
+
+DEFAULT_CYCLE_NTST = 60
+"""Mesh intervals of the cycle collocation (degree ``ncol`` = 4, adaptive mesh). 40 intervals
+are too few for the F4 family's relaxation orbits: the corrector (chord or full Newton
+alike) fails at the minimum step at θ ≈ 0.5385, T ≈ 15.4 s after 25 orbits; 50 intervals
+continue but with steps ~4× shorter (150 orbits reach only θ 0.531); 60 intervals reach
+θ 0.500 in 150 orbits (measured 2026-12-15)."""
+
+DEFAULT_PERIOD_BOUND_FACTOR = 3.0
+"""A family stops when its period exceeds this factor times the Hopf period (F4: 25.7 s,
+beyond the ~19 s reached in :data:`DEFAULT_CYCLE_SETTINGS`' orbits; the bound catches a
+family heading for a homoclinic orbit)."""
 
 STEERING_SHARE_THRESHOLD = 0.5
 """A Hopf point is a *steering* Hopf when :func:`steering_share` of its eigenvector is at least
@@ -697,8 +714,8 @@ def steering_study(
     progress: ProgressFn | None = None,
     *,
     cycle_settings: Settings | None = None,
-    period_bound_factor: float = 2.0,
-    ntst: int = 40,
+    period_bound_factor: float = DEFAULT_PERIOD_BOUND_FACTOR,
+    ntst: int = DEFAULT_CYCLE_NTST,
     ncol: int = 4,
 ) -> SteeringStudy:
     """One-parameter study of steady turns in θ_l at ``V0`` (issue 5 item 1, [Y21] Fig. 4).

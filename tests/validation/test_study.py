@@ -325,7 +325,7 @@ def test_continue_command_bad_input(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_full_study_with_figures(tmp_path):
-    """Default settings (80 orbits), Fig. 4 and the Fig. 5 runs, each run's kind checked."""
+    """Default settings (110 orbits), Fig. 4 and the Fig. 5 runs, each run's kind checked."""
     from validation.figures import final_motion_runs, plot_fig4, plot_fig5
 
     s = steering_study(spec_parameters(), settings=Settings(ds=1e-3, ds_max=0.05, max_steps=4000))
@@ -443,3 +443,25 @@ def test_cycles_csv_stability_is_a_word_consistent_with_the_json(tmp_path):
     assert [r["stability"] for r in rows] == [o["stability"] for o in doc["orbits"]]
     assert [int(r["n_unstable"]) for r in rows] == [0, 2, -1]
     assert "stable" not in rows[0]
+
+
+@pytest.mark.slow
+def test_shipped_set_cycle_family_continues_to_its_end():
+    """Shipped set at 77 m/s with the default cycle settings: the family from the steering
+    Hopf point is continued to max_steps or the period bound (no corrector failure on the
+    relaxation orbits, which 40 mesh intervals hit), it starts stable, and its last trusted
+    stable orbit is confirmed by a time run (independent of the Floquet multipliers)."""
+    from reduced_model import default_parameter_path, load_parameters
+
+    s = steering_study(load_parameters(default_parameter_path()), V0=77.0)
+    hbs = [p for p in s.points("HB") if p.mode == HopfMode.STEERING]
+    assert len(s.cycles) == len(hbs) >= 1
+    fam = s.cycles[0]
+    assert fam.status == "ok", fam.message
+    assert "NEWTON_FAILED" not in s.stage("cycles").message
+    assert len(fam) == DEFAULT_CYCLE_SETTINGS.max_steps or "period" in fam.message
+    assert fam.stable[0]
+    k = int(np.flatnonzero(fam.stable)[-1])
+    assert k > len(fam) // 2
+    c = confirm_cycle(s, fam, k, n_periods=6.0)
+    assert c.confirmed, c.message
