@@ -17,6 +17,7 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -192,19 +193,24 @@ def plot_fig4(
     regions = stability_regions(study)
     for lo, hi, kind in regions:
         ax.axvspan(lo, hi, color=_REGION_COLOURS[kind], alpha=0.6, lw=0, zorder=0)
+    seg_labels: list[tuple[str, np.ndarray, np.ndarray]] = []
+    point_labels: list[tuple[str, float, float, str]] = []
+    obstacles: list[np.ndarray] = [np.column_stack([th, V])]
     for seg in study.segments:
         sl = slice(seg.start, min(seg.stop + 1, len(study)))
         ax.plot(th[sl], V[sl], "k-" if seg.stable else "k--", lw=1.6 if seg.stable else 1.1,
                 zorder=3)  # fmt: skip
-        j = (seg.start + seg.stop) // 2
-        ax.annotate(seg.label, (th[j], V[j]), textcoords="offset points", xytext=(6, 6),
-                    fontsize=9, color="0.2", zorder=5)  # fmt: skip
+        seg_labels.append((seg.label, th[sl], V[sl]))
     for fam in study.cycles:
         if len(fam) == 0:
             continue
         unstable = fam.stability_known & ~fam.stable
         unknown = ~fam.stability_known
+        # the band between V_min and V_max, so the (narrow in θ) family stays visible
+        ax.fill_between(fam.theta, fam.V_min, fam.V_max, color="#7b3294", alpha=0.25, lw=0,
+                        zorder=2)  # fmt: skip
         for ys in (fam.V_min, fam.V_max):
+            obstacles.append(np.column_stack([fam.theta, ys]))
             ax.plot(fam.theta, ys, "-", color="#7b3294", lw=1.0, zorder=2)
             ax.scatter(fam.theta[fam.stable], ys[fam.stable], s=6, color="#7b3294", zorder=2)
             ax.scatter(fam.theta[unknown], ys[unknown], s=6, marker="x", color="0.5", zorder=2)
@@ -214,11 +220,13 @@ def plot_fig4(
     for sp in study.special_points:
         m, c = marker.get(sp.kind, ("x", "k"))
         ax.plot(sp.theta, sp.V, m, color=c, ms=7, zorder=6, mfc=c if sp.converged else "none")
-        text = sp.label
+        # the plot carries the short label; a Hopf point's classification goes to the legend
+        # (a long label next to the point collides with its neighbours LP3/LP4/L4)
+        point_labels.append((sp.label, sp.theta, sp.V, c))
         if sp.kind == "HB":
-            text += f" ({sp.mode}, {'sub' if sp.criticality == 'subcritical' else 'super'})"
-        ax.annotate(text, (sp.theta, sp.V), textcoords="offset points", xytext=(7, -12),
-                    fontsize=9, color=c, zorder=7)  # fmt: skip
+            ax.plot([], [], m, color=c, ms=7,
+                    label=f"{sp.label}: {sp.mode} mode, {sp.criticality}"
+                    + (f" (l1 = {sp.l1:.3g})" if np.isfinite(sp.l1) else ""))  # fmt: skip
     seen: set[str] = set()
     for run in attractors:
         m, c = _attractor_style(run.attractor)
@@ -227,6 +235,9 @@ def plot_fig4(
         moving = run.attractor == NOT_SETTLED
         ax.plot([run.theta, run.theta], [run.V_init, run.V_final], ":" if moving else "-",
                 color=c, lw=0.8, zorder=4)  # fmt: skip
+        obstacles.append(
+            np.column_stack([np.full(40, run.theta), np.linspace(run.V_init, run.V_final, 40)])
+        )
         what = (f"not settled by t = {run.t_final:.0f} s" if moving and np.isfinite(run.t_final)
                 else run.attractor)  # fmt: skip
         ax.plot(
@@ -267,7 +278,115 @@ def plot_fig4(
     ax.set_title(title, fontsize=10)
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
+    _place_labels(fig, ax, point_labels, seg_labels, obstacles)
     return _save(fig, Path(path))
+
+
+# candidate label offsets [points] from the anchor, tried in this order (first wins ties)
+_OFFSETS = (
+    (7, -12),
+    (7, 5),
+    (-7, 5),
+    (-7, -12),
+    (10, -24),
+    (10, 16),
+    (-10, 16),
+    (-10, -24),
+    (16, -4),
+    (-16, -4),
+    (0, 26),
+    (0, -34),
+    (24, 26),
+    (24, -34),
+    (-24, 26),
+    (-24, -34),
+)
+
+
+def _overlap(a: Any, b: Any) -> float:
+    """Overlap area of two display-space boxes [px²]."""
+    w = min(a.x1, b.x1) - max(a.x0, b.x0)
+    h = min(a.y1, b.y1) - max(a.y0, b.y0)
+    return w * h if w > 0 and h > 0 else 0.0
+
+
+def _place_labels(
+    fig: Figure,
+    ax: Any,
+    points: Sequence[tuple[str, float, float, str]],
+    segments: Sequence[tuple[str, np.ndarray, np.ndarray]],
+    obstacles: Sequence[np.ndarray],
+) -> None:
+    """Annotate special points and segments without overlaps (greedy, in display space).
+
+    The figure is drawn once so that the (constrained) layout fixes the transforms. Each label
+    then takes the first of :data:`_OFFSETS` with the least cost: overlap with the labels
+    already placed (heavily), data points of the curves, cycles and runs under the text
+    (``obstacles``, in data coordinates), special-point markers, and leaving the axes. Special
+    points are placed first (they anchor at the point); a segment label anchors at the middle
+    (in display arc length) of its visible part, or is left out if the segment is not visible.
+    """
+    FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    tr = ax.transData.transform
+    frame = ax.get_window_extent(renderer)
+    obs = [tr(o[np.all(np.isfinite(o), axis=1)]) for o in obstacles if len(o)]
+    cloud = np.vstack(obs) if obs else np.empty((0, 2))
+    markers = tr(np.array([[x, y] for _, x, y, _ in points])) if points else np.empty((0, 2))
+    items: list[tuple[str, float, float, str, int]] = [(t, x, y, c, 9) for t, x, y, c in points]
+    for label, x, y in segments:
+        xy = tr(np.column_stack([x, y]))
+        inside = (
+            (xy[:, 0] >= frame.x0) & (xy[:, 0] <= frame.x1)
+            & (xy[:, 1] >= frame.y0) & (xy[:, 1] <= frame.y1)
+        )  # fmt: skip
+        if not inside.any():
+            continue
+        xy_in = xy[inside]
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy_in, axis=0).T))])
+        j = int(np.searchsorted(arc, 0.5 * arc[-1]))
+        idx = np.flatnonzero(inside)[min(j, inside.sum() - 1)]
+        items.append((label, float(x[idx]), float(y[idx]), "0.2", 9))
+    placed: list[Any] = []
+    for i, (text, x, y, colour, size) in enumerate(items):
+        ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=(0, 0),
+                          fontsize=size, color=colour, zorder=7)  # fmt: skip
+        best: tuple[float, tuple[int, int], str] | None = None
+        for dx, dy in _OFFSETS:
+            ann.set_position((dx, dy))
+            ann.set_horizontalalignment("left" if dx >= 0 else "right")
+            bb = ann.get_window_extent(renderer)
+            cost = 50.0 * sum(_overlap(bb, other) for other in placed)
+            pad = bb.expanded(1.0, 1.0)
+            if len(cloud):
+                hit = ((cloud[:, 0] >= pad.x0) & (cloud[:, 0] <= pad.x1)
+                       & (cloud[:, 1] >= pad.y0) & (cloud[:, 1] <= pad.y1))  # fmt: skip
+                cost += 20.0 * float(hit.sum())
+            if len(markers):
+                near = (
+                    (markers[:, 0] >= pad.x0 - 5)
+                    & (markers[:, 0] <= pad.x1 + 5)
+                    & (markers[:, 1] >= pad.y0 - 5)
+                    & (markers[:, 1] <= pad.y1 + 5)
+                )
+                if i < len(markers):
+                    near[i] = False  # its own marker: every offset is next to it
+                cost += 2000.0 * float(near.sum())
+            outside = bb.width * bb.height - _overlap(bb, frame)
+            cost += 50.0 * outside
+            if best is None or cost < best[0]:
+                best = (cost, (dx, dy), "left" if dx >= 0 else "right")
+        assert best is not None
+        ann.set_position(best[1])
+        ann.set_horizontalalignment(best[2])
+        if abs(best[1][0]) + abs(best[1][1]) > 25:  # far from its anchor: a leader line
+            ann.remove()
+            ann = ax.annotate(text, (x, y), textcoords="offset points", xytext=best[1],
+                              ha=best[2], fontsize=size, color=colour, zorder=7,
+                              arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.6,
+                                          "shrinkA": 0, "shrinkB": 4})  # fmt: skip
+        placed.append(ann.get_window_extent(renderer))
 
 
 @dataclass(frozen=True)
@@ -275,7 +394,9 @@ class FinalMotion:
     """One Fig. 5 run: the kind of final motion it illustrates, how it started, its result.
 
     ``test_point`` is the straight-run-and-step manoeuvre, or ``None`` for a run started on a
-    computed orbit (``start`` says which); ``theta`` is the steering angle held [rad].
+    computed orbit (the fallback when no tried turn-in reaches the cycle; ``start`` says
+    which); ``theta`` is the steering angle held [rad]; ``final_window`` the time interval [s]
+    the classifier found settled (NaN when it did not settle).
     """
 
     kind: str
