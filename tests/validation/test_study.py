@@ -465,3 +465,42 @@ def test_shipped_set_cycle_family_continues_to_its_end():
     assert k > len(fam) // 2
     c = confirm_cycle(s, fam, k, n_periods=6.0)
     assert c.confirmed, c.message
+    # Fig. 5's periodic panel is a real turn-in from a straight run, and it ends on the
+    # computed cycle at its θ (speed range interpolated along the family)
+    from reduced_model import classify
+    from validation.figures import final_motion_runs, stable_cycle_window
+
+    (per,) = [r for r in final_motion_runs(s) if r.kind == "periodic"]
+    assert per.test_point is not None and per.outcome_kind == "periodic", per.outcome_message
+    lo, hi = stable_cycle_window(s, fam)
+    assert lo < per.theta < hi
+    oc = classify(per.run, window=per.final_window[1] - per.final_window[0])
+    order = np.argsort(fam.theta)
+    for got, ref in ((oc.minimum["V"], fam.V_min), (oc.maximum["V"], fam.V_max)):
+        want = float(np.interp(per.theta, fam.theta[order], ref[order]))
+        assert abs(got - want) < 0.05, (got, want)
+
+
+def test_fig4_labels_do_not_overlap():
+    """Crowded special points (as HB1, LP3, LP4 and their segments on the shipped set): the
+    placement gives every label its own box."""
+    from matplotlib.figure import Figure
+
+    from validation.figures import _place_labels
+
+    fig = Figure(figsize=(6, 4), layout="constrained")
+    ax = fig.add_subplot()
+    x = np.linspace(0.5, 0.9, 200)
+    y = 6.0 + 8.0 * np.exp(-(((x - 0.64) / 0.02) ** 2))
+    ax.plot(x, y)
+    ax.set_xlim(0, 1.6)
+    ax.set_ylim(0, 80)
+    pts = [("HB1", 0.578, 6.2, "b"), ("LP4", 0.6365, 12.9, "r"), ("LP3", 0.836, 5.2, "r")]
+    segs = [("L4", x[:100], y[:100]), ("L5", x[100:], y[100:])]
+    _place_labels(fig, ax, pts, segs, [np.column_stack([x, y])])
+    r = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(r) for t in ax.texts]
+    assert len(boxes) == 5
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not a.overlaps(b), (a, b)
