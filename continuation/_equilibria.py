@@ -757,7 +757,7 @@ class _Analysis:
             return any(np.linalg.norm(ylp - ev.y_of(b.x, b.p)) <= max(chord, 1e-6) for b in bps)
 
         found = [p for p in found if not (p.kind == "LP" and coincides(p))]
-        return found
+        return _drop_repeated_hopf(found)
 
     def _fold(self, i: int) -> SpecialPoint:
         run, n = self.run, self.ev.n
@@ -847,6 +847,33 @@ class _Analysis:
         except (RuntimeError, np.linalg.LinAlgError, ContinuationError) as exc:
             logger.info("Hopf normal form failed: %s", exc)
         return self._point("HB", i, y, conv, data, sub)
+
+
+def _drop_repeated_hopf(points: list[SpecialPoint]) -> list[SpecialPoint]:
+    """Drop an HB point that repeats one found in another bracket (same point and frequency).
+
+    Two neighbouring sign changes of the Hopf test (e.g. a pair crossing and, one step later,
+    a real pair's sum changing sign) can both refine to the same Hopf point; it is one point.
+    Distinct Hopf points at one state (a double Hopf point on the branch) differ in omega.
+    """
+    kept: list[SpecialPoint] = []
+    for pt in points:
+        if pt.kind == "HB" and pt.converged and "omega" in pt.data:
+            y = np.append(pt.x, pt.p)
+            tol = 1e-8 * (1.0 + float(np.max(np.abs(y))))
+            om = float(pt.data["omega"])
+            if any(
+                q.kind == "HB"
+                and q.converged
+                and "omega" in q.data
+                and float(np.max(np.abs(np.append(q.x, q.p) - y))) <= tol
+                and abs(float(q.data["omega"]) - om) <= 1e-6 * max(1.0, abs(om))
+                for q in kept
+            ):
+                logger.info("HB at p = %s found twice (brackets %s): kept once", pt.p, pt.index)
+                continue
+        kept.append(pt)
+    return kept
 
 
 def _sparse_eig_near(A: Any, mu: complex) -> tuple[np.ndarray, np.ndarray]:

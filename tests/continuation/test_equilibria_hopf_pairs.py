@@ -142,3 +142,22 @@ def test_fold_on_stiff_field_changes_the_count_by_one():
     # one unstable eigenvalue exactly on the upper half x > 0 (away from the threshold 3e-7)
     away = np.abs(br.x[:, 0]) > 1e-6
     assert np.array_equal(br.n_unstable[away], (br.x[away, 0] > 0).astype(int))
+
+
+def test_a_hopf_point_refined_from_two_brackets_is_reported_once():
+    """The UAV branch at mu = 0.005 (spec set) had HB10 and HB11 at the same point (refined
+    from brackets 316 and 317, the second with unstable counts (1, 1)); a double Hopf point,
+    two pairs at one state, keeps both (different omega)."""
+    from continuation import SpecialPoint
+    from continuation._equilibria import _drop_repeated_hopf
+
+    x, p = np.array([0.3, -1.2]), np.array([1.44299869612])
+
+    def hb(index, omega, dx=0.0):
+        return SpecialPoint("HB", index, x + dx, p, True, data={"omega": omega})
+
+    pts = [hb(316, 7.7755597546516), hb(317, 7.7755597546520, 1e-12), hb(317, 2.0)]
+    kept = _drop_repeated_hopf(pts)
+    assert [(q.index, q.data["omega"]) for q in kept] == [(316, 7.7755597546516), (317, 2.0)]
+    # a distinct point nearby (1e-6 away) is not a repeat
+    assert len(_drop_repeated_hopf([hb(1, 1.0), hb(2, 1.0, 1e-6)])) == 2
