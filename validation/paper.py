@@ -289,8 +289,9 @@ def purple_region_run(
     one farthest into L3 from the Hopf point; the transient from 77 m/s is shortest there: at
     θ_l ≈ 0.53 about 1300 s on F4, at 0.56 more than 1500 s), stopped once settled for
     ``settle_window`` s or at ``t_end`` [s]. The end is classified by
-    :func:`reduced_model.classify`; its speed range over the last four orbit periods is set
-    beside the computed orbit's, an independent check (time integration vs collocation).
+    :func:`reduced_model.classify` over the last six orbit periods (at least 100 s); its speed
+    range there is set beside the computed orbit's, an independent check (time integration vs
+    collocation).
 
     Returns
     -------
@@ -308,7 +309,9 @@ def purple_region_run(
     if not orbits:
         return None
     o = orbits[-1]
-    window = max(50.0, 4.0 * o[1])
+    # the classifier needs four maxima and minima of V inside the window besides the dropped
+    # last one: six orbit periods, at least 100 s (four periods missed them on F4)
+    window = max(100.0, 6.0 * o[1])
     tp = TestPoint(V0=base.V0, V_init=base.V0, steer_angle=o[0], t_step=1.0)
     ts = simulate_test_point(base.params, tp, t_end=t_end, sample_period=0.1,
                              stop_when_settled=True, settle_window=settle_window)  # fmt: skip
