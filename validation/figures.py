@@ -407,25 +407,44 @@ class FinalMotion:
     outcome_kind: str
     outcome_message: str
     turn_radius: float
+    final_window: tuple[float, float] = (float("nan"), float("nan"))
+
+
+def _turn_in(
+    study: SteeringStudy, kind: str, theta: float, V_init: float, t_end: float, t_step: float,
+    window: float,
+) -> FinalMotion:  # fmt: skip
+    """A straight run at ``V_init`` steered to ``theta``, stopped once settled for ``window``."""
+    tp = TestPoint(V0=study.V0, V_init=V_init, steer_angle=theta, t_step=t_step)
+    ts = simulate_test_point(study.params, tp, t_end=t_end, sample_period=0.1,
+                             stop_when_settled=True, settle_window=window)  # fmt: skip
+    oc = classify(ts, window=min(window, max(ts.duration - t_step, 1e-3)))
+    start = f"straight run at {V_init:.3g} m/s, step to {theta:.4g} rad at {t_step:g} s"
+    fw = oc.window if oc.settled else (float("nan"), float("nan"))
+    return FinalMotion(kind, theta, start, tp, ts, str(oc.kind), oc.message, oc.turn_radius,
+                       (float(fw[0]), float(fw[1])))  # fmt: skip
 
 
 def final_motion_runs(
-    study: SteeringStudy, t_end: float = 800.0, t_step: float = 2.0
+    study: SteeringStudy, t_end: float = 1500.0, t_step: float = 2.0
 ) -> list[FinalMotion]:
     """Reduced-model runs for Fig. 5: one per kind of final motion the study predicts.
 
-    * ``fast large circle``: the fastest stable segment; straight run at V0, steering step to
-      the middle of its θ range.
-    * ``slow small circle``: the slowest stable segment (if different); straight run at the
-      segment's top speed, step to the middle of its θ range.
-    * ``periodic``: the middle stable orbit of the first cycle family, run from a point of that
-      orbit at its θ_l (a steering step from a straight run at that speed lifts the inner main
-      wheel during the transient with the spec's defaults).
+    Every run is a turn-in (straight run, steering step at ``t_step``), stopped as soon as it
+    has settled, at the latest at ``t_end`` [s]:
 
-    A straight run at a speed near the target keeps the step small enough for the tyres to
-    stay on the ground (a large step at 77 m/s lifts the inner main wheel). The fast run steers
-    to 40 % of the fast segment's θ range: nearer its fold the turn converges very slowly (a
-    real eigenvalue tends to 0 there). Kinds the study does not have are left out.
+    * ``fast large circle``: the fastest stable segment; straight run at V0, steering step to
+      40 % of its θ range (nearer its fold the turn converges very slowly: a real eigenvalue
+      tends to 0 there).
+    * ``slow small circle``: the slowest stable segment (if different); straight run at 1.05 ×
+      the segment's speed at the middle of its θ range, step to that θ.
+    * ``periodic``: θ in the middle of the first family's :func:`stable_cycle_window`; the
+      straight-run speed is the first of 1.5 × and 1.2 × the orbit's V_max and V0 from which
+      the run is classified periodic (a near speed keeps the step small: a large step at high
+      speed can lift the inner main wheel). If none is, the run starts on the computed orbit
+      nearest that θ instead, and says so.
+
+    Kinds the study does not have are left out.
     """
     stable = [s for s in study.segments if s.stable]
     runs: list[FinalMotion] = []
@@ -441,27 +460,33 @@ def final_motion_runs(
             picks.append(("slow small circle", float(study.theta[j]), float(study.V[j]) * 1.05))
     window = min(60.0, 0.3 * t_end)
     for kind, theta, V_init in picks:
-        tp = TestPoint(V0=study.V0, V_init=V_init, steer_angle=theta, t_step=t_step)
-        ts = simulate_test_point(study.params, tp, t_end=t_end, sample_period=0.1)
-        oc = classify(ts, window=window)
-        start = f"straight run at {V_init:.3g} m/s, step to {theta:.4g} rad at {t_step:g} s"
-        runs.append(
-            FinalMotion(kind, theta, start, tp, ts, str(oc.kind), oc.message, oc.turn_radius)
-        )
+        runs.append(_turn_in(study, kind, theta, V_init, t_end, t_step, window))
     for fam in study.cycles:
-        idx = np.flatnonzero(fam.stable)
-        if idx.size == 0 or fam.branch is None:
+        win = stable_cycle_window(study, fam)
+        if win is None or fam.branch is None:
             continue
-        k = int(idx[idx.size // 2])
-        theta = float(fam.theta[k])
-        _, X = fam.branch.orbit(k, 2)
-        ts = simulate(GroundModel(study.params), X[0], t_end, steer=theta, sample_period=0.1)
-        oc = classify(ts, window=max(window, 5.0 * float(fam.period[k])))
-        start = f"on orbit {k} of the {fam.hopf_label} family (period {fam.period[k]:.3g} s)"
-        runs.append(
-            FinalMotion("periodic", theta, start, None, ts, str(oc.kind), oc.message,
-                        oc.turn_radius)
-        )  # fmt: skip
+        theta = 0.5 * (win[0] + win[1])
+        k = int(np.argmin(np.abs(fam.theta - theta) + 1e3 * ~fam.stable))
+        T = float(fam.period[k])
+        w = max(window, 5.0 * T)
+        V_top = float(fam.V_max[k])
+        for V_init in dict.fromkeys((round(1.5 * V_top, 1), round(1.2 * V_top, 1), study.V0)):
+            fm = _turn_in(study, "periodic", theta, float(V_init), t_end, t_step, w)
+            if fm.outcome_kind == "periodic":
+                runs.append(fm)
+                break
+        else:
+            # no turn-in reached the cycle: show the orbit itself, labelled as such
+            theta = float(fam.theta[k])
+            _, X = fam.branch.orbit(k, 2)
+            ts = simulate(GroundModel(study.params), X[0], t_end, steer=theta, sample_period=0.1)
+            oc = classify(ts, window=w)
+            start = f"on orbit {k} of the {fam.hopf_label} family (period {T:.3g} s)"
+            fw = oc.window if oc.settled else (float("nan"), float("nan"))
+            runs.append(
+                FinalMotion("periodic", theta, start, None, ts, str(oc.kind), oc.message,
+                            oc.turn_radius, (float(fw[0]), float(fw[1])))
+            )  # fmt: skip
         break
     return runs
 
@@ -469,21 +494,25 @@ def final_motion_runs(
 def plot_fig5(runs: Sequence[FinalMotion], path: str | Path) -> list[Path]:
     """Fig. 5: ground tracks of the final motions, one panel per run (equal axes).
 
-    Each panel shows the track X–Y (Y to the right, drawn downward as seen from above; the last
-    100 s bold), the start (dot) and the end (square), with the kind, the start and the
-    classified final motion.
+    Each panel shows the track X–Y (Y to the right, drawn downward as seen from above): light
+    the transient, dark the final motion (the window the classifier found settled, or the last
+    100 s of a run that did not settle), the start (dot) and the end (square), with the kind,
+    the start and the classified final motion; a legend names the two parts.
     """
     n = max(len(runs), 1)
     fig = Figure(figsize=(4.2 * n, 4.6), layout="constrained")
     axes = fig.subplots(1, n, squeeze=False)[0]
     for ax, fm in zip(axes, runs, strict=False):
         ts = fm.run
-        # the whole track faint, the final 100 s (the settled motion) bold
-        late = ts.t >= ts.t[-1] - 100.0
-        ax.plot(ts.X, ts.Y, lw=0.7, color="#9ecae1")
-        ax.plot(ts.X[late], ts.Y[late], lw=1.4, color="#08519c")
-        ax.plot(ts.X[0], ts.Y[0], "o", color="k", ms=5)
-        ax.plot(ts.X[-1], ts.Y[-1], "s", color="#d7191c", ms=5)
+        # the whole track light, the final (settled) motion dark
+        t_fin = fm.final_window[0] if np.isfinite(fm.final_window[0]) else ts.t[-1] - 100.0
+        late = ts.t >= t_fin
+        ax.plot(ts.X, ts.Y, lw=0.7, color="#9ecae1", label="transient (whole run)")
+        ax.plot(ts.X[late], ts.Y[late], lw=1.4, color="#08519c",
+                label=f"final motion (last {ts.t[-1] - t_fin:.0f} s)")  # fmt: skip
+        ax.plot(ts.X[0], ts.Y[0], "o", color="k", ms=5, label="start")
+        ax.plot(ts.X[-1], ts.Y[-1], "s", color="#d7191c", ms=5, label="end")
+        ax.legend(loc="best", fontsize=7, framealpha=0.85)
         ax.set_aspect("equal", adjustable="datalim")
         ax.invert_yaxis()
         ax.grid(True, lw=0.4, alpha=0.5)
@@ -492,7 +521,7 @@ def plot_fig5(runs: Sequence[FinalMotion], path: str | Path) -> list[Path]:
         how = (
             f"V_init = {fm.test_point.V_init:.3g} m/s, step at {fm.test_point.t_step:g} s"
             if fm.test_point is not None
-            else "started on the computed orbit"
+            else "started on the computed orbit (no turn-in reached it)"
         )
         ax.set_title(
             f"{fm.kind}: θ_l = {fm.theta:.4g} rad\n{how}\n"
