@@ -183,8 +183,19 @@ def plot_fig4(
     list of Path
         The PNG and SVG files.
     """
-    fig = Figure(figsize=(10.5, 5.6), layout="constrained")
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(11.5, 6.0), layout="constrained")
+    windows = [w for fam in study.cycles if (w := stable_cycle_window(study, fam))]
+    zax = None
+    if windows and len(study):
+        # a zoom on the stable cycle window (narrow in θ, at low speed) below the legend
+        gs = fig.add_gridspec(2, 2, width_ratios=(2.3, 1.0), height_ratios=(1.25, 1.0))
+        ax = fig.add_subplot(gs[:, 0])
+        lax = fig.add_subplot(gs[0, 1])
+        lax.set_axis_off()
+        zax = fig.add_subplot(gs[1, 1])
+    else:
+        ax = fig.add_subplot()
+        lax = None
     if len(study) == 0:
         ax.text(0.5, 0.5, "no branch: " + study.stage("trim").message, ha="center",
                 transform=ax.transAxes, wrap=True)  # fmt: skip
@@ -277,9 +288,61 @@ def plot_fig4(
         title += f"  [{bad[0].name}: {bad[0].status}]"
     ax.set_title(title, fontsize=10)
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
+    if lax is not None:
+        lax.legend(*ax.get_legend_handles_labels(), loc="upper left", fontsize=7.5,
+                   framealpha=0.9, borderaxespad=0.0)  # fmt: skip
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
+    if zax is not None:
+        _draw_zoom(zax, study, regions, windows[0])
     _place_labels(fig, ax, point_labels, seg_labels, obstacles)
     return _save(fig, Path(path))
+
+
+def _draw_zoom(zax: Any, study: SteeringStudy, regions: list, window: tuple[float, float]) -> None:
+    """The stable cycle window of Fig. 4 enlarged: regions, branch, cycle band, points."""
+    lo, hi = window
+    w = max(hi - lo, 1e-4)
+    t0, t1 = lo - 0.3 * w, hi + 0.3 * w
+    for a, b, kind in regions:
+        zax.axvspan(a, b, color=_REGION_COLOURS[kind], alpha=0.6, lw=0, zorder=0)
+    th, V = study.theta, study.V
+    vis = (th >= t0) & (th <= t1)
+    for seg in study.segments:
+        sl = slice(seg.start, min(seg.stop + 1, len(study)))
+        zax.plot(th[sl], V[sl], "k-" if seg.stable else "k--", lw=1.4 if seg.stable else 1.0,
+                 zorder=3)  # fmt: skip
+    v_lo, v_hi = [], []
+    for fam in study.cycles:
+        if len(fam) == 0:
+            continue
+        zax.fill_between(fam.theta, fam.V_min, fam.V_max, color="#7b3294", alpha=0.25, lw=0,
+                         zorder=2)  # fmt: skip
+        for ys in (fam.V_min, fam.V_max):
+            zax.plot(fam.theta, ys, "-", color="#7b3294", lw=1.0, zorder=2)
+        sel = (fam.theta >= t0) & (fam.theta <= t1)
+        if sel.any():
+            v_lo.append(float(fam.V_min[sel].min()))
+            v_hi.append(float(fam.V_max[sel].max()))
+    if vis.any():
+        v_lo.append(float(V[vis].min()))
+        v_hi.append(float(V[vis].max()))
+    marker = {"LP": ("o", "#d7191c"), "HB": ("s", "#2c7bb6"), "BP": ("^", "#1a9641")}
+    for sp in study.special_points:
+        if t0 <= sp.theta <= t1:
+            m, c = marker.get(sp.kind, ("x", "k"))
+            zax.plot(sp.theta, sp.V, m, color=c, ms=6, zorder=6)
+            zax.annotate(sp.label, (sp.theta, sp.V), textcoords="offset points", xytext=(5, 5),
+                         fontsize=8, color=c, zorder=7)  # fmt: skip
+    zax.set_xlim(t0, t1)
+    if v_lo:
+        span = max(max(v_hi) - min(v_lo), 0.5)
+        zax.set_ylim(max(min(v_lo) - 0.25 * span, 0.0), max(v_hi) + 0.25 * span)
+    zax.set_xlabel("θ_l [rad]", fontsize=8)
+    zax.set_ylabel("V [m/s]", fontsize=8)
+    zax.tick_params(labelsize=7)
+    zax.grid(True, lw=0.4, alpha=0.5)
+    zax.set_title("zoom: stable limit-cycle window (V min..max band)", fontsize=8)
 
 
 # candidate label offsets [points] from the anchor, tried in this order (first wins ties)
