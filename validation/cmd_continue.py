@@ -15,8 +15,11 @@ Writes into ``--out DIR``:
   mean);
 * ``fig4.png/.svg`` (linear θ axis), ``fig4_log.png/.svg`` (logarithmic θ axis), with the
   final motion of ``--attractor-runs`` manoeuvres from a straight run at V0 (also listed in
-  ``special_points.json`` under ``attractor_runs``), and ``fig5.png/.svg`` (ground tracks of
-  the final motions, from reduced-model time runs).
+  ``special_points.json`` under ``attractor_runs``: each run lasts until it has settled, at
+  most ``--attractor-t-end`` s, in 2 worker processes; a run still moving then is
+  ``"not settled"`` with ``settled: false``, never a segment; their wall time is
+  ``attractor_wall_time_s``), and ``fig5.png/.svg`` (ground tracks of the final motions:
+  turn-ins from straight runs, from reduced-model time runs).
 
 Exit status: 0 when every stage finished normally, 1 when a stage stopped part-way or failed
 (the files are still written, with the status and message), 2 on bad input (one line on stderr).
