@@ -240,6 +240,15 @@ def _plane_facts(plane: Plane, base_structure: tuple[int, int]) -> dict[str, Any
     f[f"{name}_LP1_curve_BT"] = [
         (p.theta, p.value) for p in plane.points_of("BT") if lp1 and lp1.label in p.curves
     ]
+    # the BT where the fold curve through LP2 meets the Hopf curve through HB1 (spec §7.5:
+    # "the fold on L2 meets the Hopf curve L5")
+    lp2 = {c.label for c in plane.curves if "LP2" in c.starts}
+    hb1 = {c.label for c in plane.curves if "HB1" in c.starts}
+    f[f"{name}_LP2_HB1_BT"] = [
+        (p.theta, p.value)
+        for p in plane.points_of("BT")
+        if lp2 & set(p.curves) or hb1 & set(p.curves)
+    ]
     atlas = plane.atlas
     if atlas is None:
         return f
@@ -298,7 +307,8 @@ def purple_region_run(
     dict or None
         ``theta`` [rad], ``V_init`` [m/s], ``outcome`` ("periodic", "steady", "transient" or the
         failed run's status), ``duration`` [s], ``period`` [s] (NaN unless periodic),
-        ``V_range`` [m/s] of the run's end, ``orbit_theta``, ``orbit_V_range``, ``message``;
+        ``V_range`` [m/s] over the last period (periodic; else the final speed twice),
+        ``orbit_theta``, ``orbit_V_range``, ``message``;
         ``None`` when the base study has no stable cycle family.
     """
     from reduced_model import TestPoint, classify
@@ -316,12 +326,14 @@ def purple_region_run(
     ts = simulate_test_point(base.params, tp, t_end=t_end, sample_period=0.1,
                              stop_when_settled=True, settle_window=settle_window)  # fmt: skip
     oc = classify(ts, window=min(window, max(ts.duration - 1.0, 1e-3)))
-    V, t = ts.channel("V"), ts.t
-    tail = t >= t[-1] - window
     period = math.nan
+    V_final = float(ts.final("V"))
+    V_range = [V_final, V_final]
     if str(oc.kind) == "periodic":
         outcome = "periodic"
         period = float(oc.period)
+        # the classifier's extremes over the last period
+        V_range = [float(oc.minimum["V"]), float(oc.maximum["V"])]
     elif not ts.success:
         outcome = ts.status.label
     else:
@@ -332,7 +344,7 @@ def purple_region_run(
         "outcome": outcome,
         "duration": float(ts.duration),
         "period": period,
-        "V_range": [float(V[tail].min()), float(V[tail].max())],
+        "V_range": V_range,
         "orbit_theta": float(o[0]),
         "orbit_V_range": [float(o[2]), float(o[3])],
         "message": oc.message,
@@ -391,7 +403,7 @@ class ReproductionRow:
 def _fmt(v: Any, digits: int = 4) -> str:
     if v is None:
         return "—"
-    if isinstance(v, tuple):
+    if isinstance(v, tuple | list):  # a window (a list once the facts went through JSON)
         return f"[{_fmt(v[0], digits)}, {_fmt(v[1], digits)}]"
     return f"{v:.{digits}g}"
 
@@ -638,6 +650,24 @@ def _merger_claim(name, direction):
     return ev
 
 
+def _bt_l2_l5(f):
+    if "mu_BT" not in f:
+        return "plane not computed", None, ABSENT
+    on = f.get("mu_LP2_HB1_BT", [])
+    if on:
+        th, v = on[0]
+        return (
+            f"BT at {v:.4g} (θ_l = {th:.4g} rad) on the LP2 fold or HB1 Hopf curve",
+            float(v),
+            EXACT,
+        )
+    if f["mu_BT"]:
+        th, v = f["mu_BT"][0]
+        return (f"no BT on the LP2 fold or HB1 Hopf curve; a BT elsewhere at {v:.4g} "
+                f"(θ_l = {th:.4g} rad)"), None, PARTIAL  # fmt: skip
+    return "no BT with θ_l ∈ [0, π/2]", None, ABSENT
+
+
 def _mu_base(f):
     mu = f["base_mu"]
     ok = abs(mu - 0.02) <= 1e-12
@@ -702,7 +732,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("7.5c", "7.5", "μ < 0.008: folds on L1 and L4 merge, stable for all θ_l", "0.008",
           0.008, _merger_claim("mu", "down"), "mu"),
     Claim("7.5d", "7.5", "μ ≈ 0.04: BT (fold L2 meets the Hopf curve L5)", "BT at 0.04", 0.04,
-          _point("mu", "BT"), "mu"),
+          _bt_l2_l5, "mu"),
     Claim("7.5e", "7.5", "just above μ = 0.04: two Hopf points (like Fig. 8b)", "> 0.04",
           None, _window_claim("mu", "window_two_HB"), "mu"),
     Claim("7.5f", "7.5", "μ ∈ [0.045, 0.055]: folds only, no Hopf (like Fig. 8a)",

@@ -57,7 +57,7 @@ def paper_like_facts() -> dict:
         "rudder_area_stable_all_above": 3.3095,
         "mu_n_fold_curves": 4, "mu_n_hopf_curves": 1, "mu_LP1_curve_CP": [],
         "mu_atlas_spacing": 0.001,
-        "mu_stable_all_below": 0.008, "mu_BT": [(0.1, 0.04)],
+        "mu_stable_all_below": 0.008, "mu_BT": [(0.1, 0.04)], "mu_LP2_HB1_BT": [(0.1, 0.04)],
         "mu_window_two_HB": (0.041, 0.044), "mu_window_LP_no_HB": (0.045, 0.055),
         "mu_stable_all_above": 0.055, "mu_HB1_dtheta_dvalue": -2.0,
         # [theta, period, V_min, V_max, beta_min, beta_max, n_unstable]: one orbit with the
@@ -199,6 +199,8 @@ def test_one_row_per_claim_and_all_reproduced_on_paper_facts():
         ({"base_HB_supercritical": [False]}, "7.1e", NOT_REPRODUCED),
         ({"rudder_area_unstable_length": [0.1, 0.4]}, "7.4b", NOT_REPRODUCED),
         ({"mu_HB1_dtheta_dvalue": 1.0}, "7.5h", NOT_REPRODUCED),
+        ({"mu_LP2_HB1_BT": []}, "7.5d", QUALITATIVE),  # a BT, but not the paper's L2/L5 one
+        ({"mu_LP2_HB1_BT": [], "mu_BT": []}, "7.5d", NOT_REPRODUCED),
         ({"base_mu": 0.03}, "7.5b", NOT_REPRODUCED),
         ({"mu_n_fold_curves": 2}, "7.5a", QUALITATIVE),
         ({"V0_LP1_curve_CP": []}, "7.3a", QUALITATIVE),
