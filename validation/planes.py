@@ -949,14 +949,17 @@ def compare_atlas(
     return AtlasCheck(tuple(matched), tuple(atlas_only), tuple(curve_only), worst)
 
 
-def plane_structure(plane: Plane) -> dict[str, Any]:
+def plane_structure(plane: Plane, V_floor: float = 0.5) -> dict[str, Any]:
     """The structure of a plane as plain data (the content of the stored references).
 
     Curve counts by kind with their starting labels and statuses; the codimension-2 points
-    with θ_l ∈ [0, π/2] (kind, θ_l, value, V, curves) and their counts by kind; the atlas
-    check (agreement, number of matches, largest θ_l difference).
+    with θ_l ∈ [0, π/2] and speed V >= ``V_floor`` [m/s] (kind, θ_l, value, V, curves) and
+    their counts by kind; the atlas check (agreement, number of matches, largest θ_l
+    difference). Points below the speed floor are left out: there the friction
+    regularisation decides the solution (model_spec §9.4) and every branch is cut (the
+    calibrated set's low-speed Hopf curve crosses a cluster of BT/CP/GH points at V < 0.1 m/s).
     """
-    pts = [p for p in plane.points if p.in_range]
+    pts = [p for p in plane.points if p.in_range and p.V >= V_floor]
     counts: dict[str, int] = {}
     for p in pts:
         counts[p.kind] = counts.get(p.kind, 0) + 1
