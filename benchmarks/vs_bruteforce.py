@@ -871,7 +871,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if reused is not None:
         summary["speed_up_recorded"] = speedup
         if args.summary:
-            args.summary.write_text(json.dumps(summary, indent=1))
+            args.summary.write_text(json.dumps(summary, separators=(",", ":")) + "\n")
         print(f"wall time: continuation {t_cont:.2f} s now; brute force {t_brute:.2f} s RECORDED "
               f"{reused['date']} for {len(done)} of {len(cells)} cells (not measured in this "
               f"run)")  # fmt: skip
@@ -880,7 +880,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     summary["speed_up"] = speedup
     if args.summary:
-        args.summary.write_text(json.dumps(summary, indent=1))
+        args.summary.write_text(json.dumps(summary, separators=(",", ":")) + "\n")
     print(f"wall time: continuation {t_cont:.2f} s, brute force {t_brute:.2f} s, ratio "
           f"{speedup:.1f}")  # fmt: skip
     print(f"speed-up: {speedup:.1f}, agreement: {pct:.1f} %")
