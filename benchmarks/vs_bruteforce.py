@@ -504,7 +504,8 @@ def continuation_map(
 # ---------------------------------------------------------------------------------------------
 PIECE = 100.0
 """Length [s] of the pieces a run is integrated in; between pieces it is checked for a ground
-loop. Longer than the settle window, so the settled test sees a full window in every piece."""
+loop. The settled test sees only the samples of its own piece, so a piece is at least the settle
+window + 40 s long (:func:`run_cell`)."""
 
 
 def _state_at_end(ts: Any) -> np.ndarray:
@@ -517,8 +518,9 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     """One time run (process-pool worker): plain data of how it ended.
 
     ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed, method)``. The run is
-    integrated in pieces of :data:`PIECE` seconds, each continued from the last state of the one
-    before; it ends when the simulator ends a piece (settled, or a failure status), at
+    integrated in pieces of :data:`PIECE` seconds (at least the settle window + 40 s), each
+    continued from the last state of the one before; it ends when the simulator ends a piece
+    (settled, or a failure status), at
     ``t_end``, or with the status ``ground-loop`` after a piece in which |β| exceeded
     :data:`GROUND_LOOP_BETA` (the aircraft spun: like a lift-off, the motion has left the
     taxiing regime the map is about).
@@ -530,8 +532,9 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     steer = SteerStep(theta, t_step)
     limits = SimulationLimits(stop_speed=stop_speed)
     t_a, beta_max, V_min, status = 0.0, 0.0, math.inf, None
+    piece = max(PIECE, window + 40.0)
     while True:
-        t_b = min(t_a + PIECE, t_end)
+        t_b = min(t_a + piece, t_end)
         ts = simulate(model, x, t_b, steer, t_start=t_a, method=method, sample_period=0.1,
                       limits=limits, stop_when_settled=True, settle_window=window)  # fmt: skip
         after = ts.t >= t_step
