@@ -293,3 +293,26 @@ def test_cli_planes_writes_its_files(tmp_path, capsys):
     assert header == "curve,kind,theta,mu,V,hopf,l1"
     assert (tmp_path / "atlas_mu.csv").exists()
     assert "plane (theta_l, mu): ok" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_fig5c_turn_in_ends_on_the_computed_cycle_of_the_default():
+    # ~20 s of CPU: the 77 m/s branch with its cycle family and one 1000-3000 s turn-in run.
+    # Time integration (Radau) against collocation: the run from the straight 77 m/s trim
+    # must end periodic on the family's orbit at the same steering angle (speed extremes
+    # within 2 % of the orbit's maximum, period within 2 %).
+    from reduced_model import default_parameters
+    from validation.paper import _cycle_orbits, purple_region_run
+    from validation.planes import ATLAS_BRANCH_SETTINGS
+    from validation.study import steering_study
+
+    base = steering_study(default_parameters(), 77.0, settings=ATLAS_BRANCH_SETTINGS)
+    orbits = _cycle_orbits(base, "HB1")
+    assert orbits, "the default set has a stable cycle family at HB1"
+    run = purple_region_run(base)
+    assert run is not None and run["outcome"] == "periodic", run
+    theta, period, v_lo, v_hi = orbits[-1][:4]
+    assert run["theta"] == theta
+    assert abs(run["period"] - period) <= 0.02 * period, (run, period)
+    assert abs(run["V_range"][0] - v_lo) <= 0.02 * v_hi, (run, v_lo)
+    assert abs(run["V_range"][1] - v_hi) <= 0.02 * v_hi, (run, v_hi)
