@@ -50,10 +50,10 @@ def main() -> None:
 
     t0 = time.perf_counter()
     c0 = time.process_time()
+    # as `uavbif paper`: the study's own branch steps (its Hopf point starts the cycle family)
     base = steering_study(
-        params, V0=77.0, settings=ATLAS_BRANCH_SETTINGS,
-        cycle_settings=DEFAULT_CYCLE_SETTINGS.replace(max_steps=args.orbits),
-    )  # fmt: skip
+        params, V0=77.0, cycle_settings=DEFAULT_CYCLE_SETTINGS.replace(max_steps=args.orbits)
+    )
     t_base = time.perf_counter() - t0
     c_base = time.process_time() - c0
     print(f"base branch at 77 m/s with cycles: {t_base:7.1f} s wall, {c_base:7.1f} s CPU")

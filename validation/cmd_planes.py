@@ -243,14 +243,16 @@ def run_paper(args: argparse.Namespace) -> int:
         reproduction_table,
         table_markdown,
     )
-    from validation.planes import ATLAS_BRANCH_SETTINGS, two_parameter_study
+    from validation.planes import two_parameter_study
     from validation.study import steering_study
 
     t0 = time.perf_counter()
     if not args.quiet:
         print(f"uavbif paper: one-parameter branch at V0 = {args.v0:g} m/s", file=sys.stderr)
-    base = steering_study(params, V0=args.v0, cycles=not args.no_cycles,
-                          settings=ATLAS_BRANCH_SETTINGS)  # fmt: skip
+    # The base branch with the study's own (fine) steps, as `uavbif continue`: its Hopf point
+    # starts the cycle family, which from the coarse atlas branch's start crawled (F4: 110
+    # orbits reached theta 0.535 instead of 0.519; the branch costs ~1 s more).
+    base = steering_study(params, V0=args.v0, cycles=not args.no_cycles)
     study = two_parameter_study(
         params, V0=args.v0, planes=args.planes, atlas_points=args.atlas_points, base=base,
         sections={} if args.no_sections else None,
