@@ -303,10 +303,9 @@ def test_fig5c_turn_in_ends_on_the_computed_cycle_of_the_default():
     # within 2 % of the orbit's maximum, period within 2 %).
     from reduced_model import default_parameters
     from validation.paper import _cycle_orbits, purple_region_run
-    from validation.planes import ATLAS_BRANCH_SETTINGS
     from validation.study import steering_study
 
-    base = steering_study(default_parameters(), 77.0, settings=ATLAS_BRANCH_SETTINGS)
+    base = steering_study(default_parameters(), 77.0)  # as `uavbif paper`
     orbits = _cycle_orbits(base, "HB1")
     assert orbits, "the default set has a stable cycle family at HB1"
     run = purple_region_run(base)
