@@ -28,6 +28,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ._io import json_ready, write_json
+from .figures import _place_labels
 from .harness import Check, PointResult, ValidationResult
 
 __all__ = ["write_report"]
@@ -65,6 +66,11 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
         regions, _REGION_COLOURS = [], {}
     th, V = np.asarray(study.theta), np.asarray(study.V)
     for k, ax in enumerate(axes):
+        # Labels of special points and segments are placed after the axes are final, by the
+        # same overlap-avoiding placement as the study's Fig. 4 (figures._place_labels).
+        point_labels: list[tuple[str, float, float, str]] = []
+        seg_labels: list[tuple[str, np.ndarray, np.ndarray]] = []
+        obstacles: list[np.ndarray] = [np.column_stack([th, V])]
         for lo, hi, kind in regions:
             ax.axvspan(
                 max(lo, 1e-6) if k else lo,
@@ -83,20 +89,12 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
                 lw=1.5 if seg.stable else 1.0,
                 zorder=3,
             )
-            j = (seg.start + seg.stop) // 2
-            if j < len(th) and th[j] > 0:
-                ax.annotate(
-                    seg.label,
-                    (th[j], V[j]),
-                    xytext=(5, 5),
-                    textcoords="offset points",
-                    fontsize=8,
-                    color="0.3",
-                )
+            seg_labels.append((seg.label, th[sl], V[sl]))
         for fam in study.cycles:
             if len(fam):
                 for ys in (fam.V_min, fam.V_max):
                     ax.plot(fam.theta, ys, "-", color="#7b3294", lw=1.0, zorder=2)
+                    obstacles.append(np.column_stack([fam.theta, ys]))
         for sp in study.special_points:
             ax.plot(
                 sp.theta,
@@ -106,15 +104,14 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
                 zorder=6,
                 color="#d7191c" if sp.kind == "LP" else "#2c7bb6",
             )
-            ax.annotate(
-                sp.label, (sp.theta, sp.V), xytext=(6, -11), textcoords="offset points", fontsize=8
-            )
+            point_labels.append((sp.label, float(sp.theta), float(sp.V), "k"))
         for r in result.results:
             p = r.point
             x0 = p.steer_angle if (k == 0 or p.steer_angle > 0) else math.nan
             ok = r.passed
             colour = "#1a9641" if ok else "#d7191c"
             ax.plot(x0, p.V_init, "o", ms=6, mfc="#ffd92f", mec="k", zorder=9)
+            obstacles.append(np.array([[x0, p.V_init]]))
             ax.annotate(
                 p.name,
                 (x0, p.V_init),
@@ -162,6 +159,7 @@ def plot_diagram(result: ValidationResult, path: Path) -> Path:
         ax.set_xlabel("nose-wheel steering angle θ_l [rad]")
         ax.set_ylabel("V [m/s]")
         ax.grid(True, lw=0.4, alpha=0.5)
+        _place_labels(fig, ax, point_labels, seg_labels, obstacles)
     return _save(fig, path)
 
 
