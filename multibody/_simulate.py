@@ -639,16 +639,20 @@ def simulate(
     model = build_model(
         params, test_point, symbolic=symbolic, disturbance=None if pose is not None else disturbance
     )
-    runner = _Runner(
-        model,
-        test_point,
-        solver,
-        limits,
-        check_interval=check_interval,
-        early_stop=early_stop,
-        settle_window=settle_window,
-        settle_check_interval=settle_check_interval,
-    )
+
+    def new_runner(m: Any) -> _Runner:
+        return _Runner(
+            m,
+            test_point,
+            solver,
+            limits,
+            check_interval=check_interval,
+            early_stop=early_stop,
+            settle_window=settle_window,
+            settle_check_interval=settle_check_interval,
+        )
+
+    runner = new_runner(model)
     meta: dict[str, Any] = {
         "test_point": {
             "V0": test_point.V0,
@@ -681,16 +685,7 @@ def simulate(
         # A second system assembled in the given pose; it inherits the trimmed thrust.
         settle_time, wall = runner.settle_time, runner.wall
         model = MultibodyModel(params, pose, symbolic=symbolic, disturbance=disturbance)
-        runner = _Runner(
-            model,
-            test_point,
-            solver,
-            limits,
-            check_interval=check_interval,
-            early_stop=early_stop,
-            settle_window=settle_window,
-            settle_check_interval=settle_check_interval,
-        )
+        runner = new_runner(model)
         runner.settle_time, runner.wall = settle_time, wall
         t_step = -1.0  # steering on from the first step (the switch is t > t_step)
         runner.t_quiet = disturbance.t_end if disturbance is not None else 0.0
