@@ -15,11 +15,17 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
 from continuation import Problem, Settings, continue_equilibria, switch_branch
+
+# The stiff 12-state cycle problem is the tests' (tests/continuation/benchmark_problems.py),
+# shared so that the benchmark times exactly the problem the Floquet test checks.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "continuation"))
+from benchmark_problems import stiff12, stiff12_hopf
 
 
 @dataclass(frozen=True)
@@ -201,39 +207,6 @@ def _cycle_cases(jac: bool, hopf) -> list[tuple]:
 
         return Problem(f, [1.0, 2.0], [1.0, 2.0], jac=J if jac else None)
 
-    rates = np.logspace(0.0, 3.0, 10)
-
-    def stiff12(jac: bool) -> Problem:
-        # u, v: Brusselator; z_i' = -k_i (z_i - u), weakly fed back into u. The equilibrium
-        # is (1, B, 1, ..., 1) for A = 1; its Hopf point is found below by bisection.
-        def f(x, p):
-            u, v, z = x[0], x[1], x[2:]
-            return np.concatenate(
-                [
-                    [
-                        p[0] - (p[1] + 1) * u + u * u * v + 0.005 * np.sum(z - u),
-                        p[1] * u - u * u * v,
-                    ],
-                    -rates * (z - u),
-                ]
-            )
-
-        def J(x, p):
-            u, v = x[0], x[1]
-            M = np.zeros((12, 12))
-            M[0, 0] = -(p[1] + 1) + 2 * u * v - 0.05
-            M[0, 1] = u * u
-            M[0, 2:] = 0.005
-            M[1, 0] = p[1] - 2 * u * v
-            M[1, 1] = -u * u
-            M[2:, 0] = rates
-            M[np.arange(2, 12), np.arange(2, 12)] = -rates
-            return M
-
-        return Problem(
-            f, np.concatenate([[1.0, 2.0], np.ones(10)]), [1.0, 2.0], jac=J if jac else None
-        )
-
     cases = []
     prob = _lorenz(jac)
     c = np.sqrt(8.0 / 3.0 * (470.0 / 19.0 - 1.0))
@@ -242,15 +215,9 @@ def _cycle_cases(jac: bool, hopf) -> list[tuple]:
     prob = brusselator(jac)
     hb = hopf(prob, [1.0, 2.0], [1.0, 2.0])
     cases.append(("bruss cycles", prob, hb, 1, (1.0, 3.0), Settings(ds=0.01, ds_max=0.1), None))
-    prob = stiff12(jac)
+    prob = stiff12(jac=jac)
     # the equilibrium is x = (1, B, 1, ..., 1) for every B; Hopf where Re(lambda) = 0
-    lo, hi = 1.5, 2.5
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        x_mid = np.concatenate([[1.0, mid], np.ones(10)])
-        growth = np.max(np.linalg.eigvals(prob.jac_x_dense(x_mid, np.array([1.0, mid]))).real)
-        lo, hi = (lo, mid) if growth > 0 else (mid, hi)
-    x_h = np.concatenate([[1.0, hi], np.ones(10)])
+    x_h, hi = stiff12_hopf(prob)
     hb = hopf(prob, x_h, [1.0, hi])
     st = Settings(ds=0.01, ds_max=0.2)
     cases.append(("stiff12 cycles", prob, hb, 1, (1.0, hi + 1.0), st, None))

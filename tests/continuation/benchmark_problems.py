@@ -131,3 +131,50 @@ def neutral_saddle() -> Problem:
         )
 
     return Problem(f, np.zeros(4), [-1.0], names=("mu",))
+
+
+STIFF12_RATES = np.logspace(0.0, 3.0, 10)
+"""Relaxation rates 1 .. 1000 of :func:`stiff12`'s ten driven states [1/s]."""
+
+
+def stiff12(*, jac: bool = True) -> Problem:
+    """Brusselator (A = 1) driving ten relaxation states z_i' = -k_i (z_i - u), fed back.
+
+    Equilibrium (1, B, 1, ..., 1) for every B; eigenvalues down to about -1000: a stiff cycle
+    problem of the size of the target application (parameters (A, B), start B = 2).
+    """
+    rates = STIFF12_RATES
+
+    def f(x, p):
+        u, v, z = x[0], x[1], x[2:]
+        du = p[0] - (p[1] + 1) * u + u * u * v + 0.005 * np.sum(z - u)
+        return np.concatenate([[du, p[1] * u - u * u * v], -rates * (z - u)])
+
+    def J(x, p):
+        u, v = x[0], x[1]
+        M = np.zeros((12, 12))
+        M[0, 0] = -(p[1] + 1) + 2 * u * v - 0.05
+        M[0, 1] = u * u
+        M[0, 2:] = 0.005
+        M[1, 0] = p[1] - 2 * u * v
+        M[1, 1] = -u * u
+        M[2:, 0] = rates
+        M[np.arange(2, 12), np.arange(2, 12)] = -rates
+        return M
+
+    return Problem(f, np.concatenate([[1.0, 2.0], np.ones(10)]), [1.0, 2.0], jac=J if jac else None)
+
+
+def stiff12_hopf(prob: Problem) -> tuple[np.ndarray, float]:
+    """Hopf point of :func:`stiff12` along its equilibria (1, B, 1, ..., 1): ``(x, B)``.
+
+    Bisection (60 halvings of [1.5, 2.5]) on the sign of the leading real part of the dense
+    Jacobian; B is the upper end of the final bracket (on the unstable side).
+    """
+    lo, hi = 1.5, 2.5
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        x_mid = np.concatenate([[1.0, mid], np.ones(10)])
+        growth = np.max(np.linalg.eigvals(prob.jac_x_dense(x_mid, np.array([1.0, mid]))).real)
+        lo, hi = (lo, mid) if growth > 0 else (mid, hi)
+    return np.concatenate([[1.0, hi], np.ones(10)]), hi

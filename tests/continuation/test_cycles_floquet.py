@@ -13,9 +13,10 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from benchmark_problems import stiff12, stiff12_hopf
 from scipy.integrate import solve_ivp
 
-from continuation import Problem, Settings, SpecialPoint, Status, continue_cycles
+from continuation import Settings, SpecialPoint, Status, continue_cycles
 from continuation._colloc_floquet import count_unstable, multipliers_from_maps
 
 
@@ -72,44 +73,9 @@ def test_count_unstable_excludes_the_trivial_multiplier() -> None:
 
 
 # -- a stiff 12-state cycle (the size of the target application) -------------------------------
-RATES = np.logspace(0.0, 3.0, 10)  # relaxation rates 1 .. 1000
-
-
-def stiff12() -> Problem:
-    """Brusselator (A = 1) driving ten relaxation states z_i' = -k_i (z_i - u), fed back.
-
-    Equilibrium (1, B, 1, ..., 1) for every B; eigenvalues down to about -1000.
-    """
-
-    def f(x, p):
-        u, v, z = x[0], x[1], x[2:]
-        du = p[0] - (p[1] + 1) * u + u * u * v + 0.005 * np.sum(z - u)
-        return np.concatenate([[du, p[1] * u - u * u * v], -RATES * (z - u)])
-
-    def jac(x, p):
-        u, v = x[0], x[1]
-        M = np.zeros((12, 12))
-        M[0, 0] = -(p[1] + 1) + 2 * u * v - 0.05
-        M[0, 1] = u * u
-        M[0, 2:] = 0.005
-        M[1, 0] = p[1] - 2 * u * v
-        M[1, 1] = -u * u
-        M[2:, 0] = RATES
-        M[np.arange(2, 12), np.arange(2, 12)] = -RATES
-        return M
-
-    return Problem(f, np.concatenate([[1.0, 2.0], np.ones(10)]), [1.0, 2.0], jac=jac)
-
-
 def test_stiff_cycle_multipliers_against_variational_integration() -> None:
     prob = stiff12()
-    lo, hi = 1.5, 2.5  # bisection on the leading real part along the equilibria
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        x = np.concatenate([[1.0, mid], np.ones(10)])
-        grow = np.max(np.linalg.eigvals(prob.jac_x_dense(x, np.array([1.0, mid]))).real)
-        lo, hi = (lo, mid) if grow > 0 else (mid, hi)
-    x_h = np.concatenate([[1.0, hi], np.ones(10)])
+    x_h, hi = stiff12_hopf(prob)  # bisection on the leading real part along the equilibria
     ev, V = np.linalg.eig(prob.jac_x_dense(x_h, np.array([1.0, hi])))
     upper = np.flatnonzero(ev.imag > 0)
     k = int(upper[np.argmin(np.abs(ev.real[upper]))])
