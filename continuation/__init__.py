@@ -17,7 +17,7 @@ __all__ = ["ContinuationError", "Problem", "Settings", "SpecialPoint", "Status"]
 
 from ._branch import Branch
 from ._codim2 import Curve, continue_fold, continue_hopf
-from ._cycles import CycleBranch, continue_cycles
+from ._cycles import CycleBranch, continue_cycles, multipliers_trusted
 from ._equilibria import continue_equilibria, switch_branch
 from ._events import Event
 from ._normal_forms import first_lyapunov_coefficient
@@ -27,4 +27,4 @@ __all__ += ["Branch", "Event", "assert_branch_consistent", "continue_equilibria"
 
 __all__ += ["Curve", "continue_fold", "continue_hopf", "first_lyapunov_coefficient"]
 
-__all__ += ["CycleBranch", "continue_cycles"]
+__all__ += ["CycleBranch", "continue_cycles", "multipliers_trusted"]

@@ -18,8 +18,9 @@ Conventions
   of the side is needed.
 * Floquet multipliers: all ``n`` of them, including the trivial one (nearest to 1), sorted by
   decreasing modulus (see :mod:`._colloc_floquet`). ``n_unstable_multipliers`` counts the
-  nontrivial ones outside the unit circle, -1 when unknown (not computed, or untrusted because
-  the trivial one is off 1 by more than 1e-3, as on near-homoclinic orbits); ``stable`` is
+  nontrivial ones outside the unit circle, -1 when unknown (not computed, or untrusted: the
+  trivial one off 1 by more than 1e-3 while another multiplier lies within ten times that
+  error of the unit circle, or by more than 5e-2, see :func:`multipliers_trusted`); ``stable`` is
   ``n_unstable_multipliers == 0``.
 * Special points (``SpecialPoint`` with ``bracket`` in arclength, ``converged``,
   ``unstable_change``): LPC where the parameter component of the tangent changes sign, the
@@ -67,9 +68,14 @@ _CHORD_MAX_ITER = 40
 # Unbounded-period detection (only without an explicit period_bound): see _unbounded_period.
 _UNBOUNDED_MIN_STEPS = 5
 _UNBOUNDED_FRACTION = 1e-6
-# Multipliers whose "trivial" member is farther than this from 1 are not trusted: their
-# unstable counts are reported as unknown (-1) and they take no part in PD/NS detection.
+# Trust of the multipliers (see _counts). The trivial multiplier's distance from 1 is the
+# accuracy estimate of the whole computed set (same monodromy, same rounding): up to
+# _TRIVIAL_TRUST the counts are trusted as they are; up to _TRIVIAL_TRUST_MAX only when no
+# nontrivial multiplier lies within _TRUST_MARGIN times that error of the unit circle; beyond
+# it never. Untrusted counts are reported as unknown (-1) and take no part in PD/NS detection.
 _TRIVIAL_TRUST = 1e-3
+_TRIVIAL_TRUST_MAX = 5e-2
+_TRUST_MARGIN = 10.0
 
 
 def _frozen(a: Any, dtype: Any = None) -> np.ndarray:
@@ -97,8 +103,10 @@ class CycleBranch:
         All nontrivial multipliers inside the unit circle (False when unknown).
     n_unstable_multipliers : ndarray, (k,), int
         Number of nontrivial multipliers outside the unit circle; -1 when unknown: not
-        computed, or not trustworthy because the trivial multiplier is off 1 by more than
-        1e-3 (see :attr:`trivial_multiplier_error`; happens on near-homoclinic orbits).
+        computed, or not trustworthy (:func:`multipliers_trusted`: the trivial multiplier off
+        1 by more than 1e-3 with another multiplier within ten times that of the unit
+        circle, or by more than 5e-2; see :attr:`trivial_multiplier_error`; happens on
+        near-homoclinic orbits).
     amplitude : ndarray, (k,)
         L2 amplitude ``sqrt(∫_0^1 |x - x̄|^2 dtau)`` of the orbit about its mean ``x̄``.
     peak_to_peak : ndarray, (k, n)
@@ -587,10 +595,33 @@ def _measures(col: Collocation, u: np.ndarray) -> tuple[float, np.ndarray]:
     return amp, maxs - mins
 
 
+def multipliers_trusted(mu: np.ndarray) -> bool:
+    """Whether the stability counts of computed multipliers ``mu`` can be trusted.
+
+    The trivial multiplier (nearest 1) is exactly 1 in exact arithmetic, so its error ``e``
+    estimates the error of the computed set. On stiff relaxation orbits it stays near 1e-3
+    whatever the mesh (F4's UAV family: 3e-4..4e-3 with 60 and with 120 intervals, so it is
+    rounding in the monodromy, not discretisation), while the nontrivial multipliers lie at
+    1e-2..1e-4, far inside the unit circle. Rule: trusted when ``e <= 1e-3``; when
+    ``1e-3 < e <= 5e-2`` only if every nontrivial multiplier is at least ``10 e`` from the unit
+    circle (a perturbation of size ``e`` cannot move it across); never beyond.
+    """
+    if not np.all(np.isfinite(mu)):
+        return False
+    i = trivial_index(mu)
+    e = float(abs(mu[i] - 1.0))
+    if e <= _TRIVIAL_TRUST:
+        return True
+    if e > _TRIVIAL_TRUST_MAX:
+        return False
+    others = np.delete(mu, i)
+    return bool(np.all(np.abs(np.abs(others) - 1.0) >= _TRUST_MARGIN * e))
+
+
 def _counts(mu: np.ndarray) -> tuple[int, int, int]:
     """Unstable counts (total, real negative, complex), or -1s when the multipliers are unknown
-    or untrustworthy (the trivial one off 1 by more than ``_TRIVIAL_TRUST``)."""
-    if not np.all(np.isfinite(mu)) or np.min(np.abs(mu - 1.0)) > _TRIVIAL_TRUST:
+    or untrustworthy (see :func:`multipliers_trusted`)."""
+    if not multipliers_trusted(mu):
         return (-1, -1, -1)
     return count_unstable(mu)
 

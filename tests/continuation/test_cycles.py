@@ -25,6 +25,7 @@ from continuation import (
     SpecialPoint,
     Status,
     continue_cycles,
+    multipliers_trusted,
 )
 
 LORENZ_R_HOMOCLINIC = 13.9265574  # design/benchmarks.md (C)
@@ -69,8 +70,7 @@ def assert_cycle_branch_consistent(
         assert np.max(br.trivial_multiplier_error) < trivial_tol, br.trivial_multiplier_error
     # counts are unknown (-1) exactly where the multipliers are not computed or not trusted
     nun = br.n_unstable_multipliers
-    with np.errstate(invalid="ignore"):
-        untrusted = ~(br.trivial_multiplier_error <= 1e-3)
+    untrusted = np.array([not multipliers_trusted(mu) for mu in br.multipliers], dtype=bool)
     assert np.array_equal(nun == -1, untrusted)
     # the unstable count changes only at labelled points, by the amount of their kind
     known = (nun[:-1] >= 0) & (nun[1:] >= 0)
@@ -811,3 +811,17 @@ def test_family_between_two_hopf_points_stops_at_the_second() -> None:
         assert abs(np.min(np.abs(br.multipliers[i] - math.exp(-4 * math.pi * a)))) < 1e-6
     assert np.allclose(br.period, 2 * math.pi, atol=1e-8)
     assert_cycle_branch_consistent(br, prob)
+
+
+def test_multiplier_trust_rule() -> None:
+    """The trivial multiplier's error e sets how close to the unit circle a count is trusted."""
+    # well computed (e <= 1e-3): trusted however close another multiplier is
+    assert multipliers_trusted(np.array([1.0 + 1e-4, 0.9999, 0.01]))
+    # e = 4e-3 (stiff relaxation orbits): trusted when the others are >= 10 e from |mu| = 1
+    assert multipliers_trusted(np.array([1.004, 0.01, 1e-4, 1e-9 + 0j]))
+    assert multipliers_trusted(np.array([1.004, 1.5, 0.01]))  # clearly unstable: trusted too
+    assert not multipliers_trusted(np.array([1.004, 0.97, 0.01]))  # 0.03 < 10 e: unknown
+    assert not multipliers_trusted(np.array([1.004, 0.5 + 0.85j, 0.5 - 0.85j]))  # |mu| 0.986
+    # beyond 5e-2 never, and non-finite never
+    assert not multipliers_trusted(np.array([1.06, 0.01, 0.001]))
+    assert not multipliers_trusted(np.array([1.0, np.nan, 0.1]))
