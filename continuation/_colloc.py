@@ -182,43 +182,25 @@ class Collocation:
         return Xc, dXc
 
     # -- field evaluations (counted) -----------------------------------------------------------
+    # One call per sweep over all collocation points when the problem is vectorised (see
+    # Problem.rhs_many / jac_x_many / jac_p_many); all points share the parameter vector.
+    def _points(self, Xc: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
+        pts = np.ascontiguousarray(Xc.reshape(-1, self.n))
+        return pts, np.tile(self.full_p(lam), (pts.shape[0], 1))
+
     def eval_f(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
         """``f`` at every collocation point, shape of ``Xc``."""
-        pts = Xc.reshape(-1, self.n)
-        p = self.full_p(lam)
+        pts, P = self._points(Xc, lam)
         counter["nfev"] += pts.shape[0]
-        if self.prob.vectorized:
-            F = np.asarray(self.prob.f(pts, np.tile(p, (pts.shape[0], 1))), dtype=float)
-        else:
-            F = np.array([self.prob.rhs(x, p) for x in pts])
-        return F.reshape(Xc.shape)
+        return self.prob.rhs_many(pts, P).reshape(Xc.shape)
 
     def eval_jac(self, Xc: np.ndarray, lam: float, counter: dict) -> np.ndarray:
         """``∂f/∂x`` at every collocation point, ``(ntst, ncol, n, n)``."""
-        pts = Xc.reshape(-1, self.n)
-        p = self.full_p(lam)
-        n = self.n
+        pts, P = self._points(Xc, lam)
         counter["njev"] += pts.shape[0]
-        if self.prob.jac is None and self.prob.vectorized:
-            # One batched call for all points and all directions (central differences).
-            eps3 = np.cbrt(np.finfo(float).eps)
-            hstep = eps3 * np.maximum(1.0, np.abs(pts))  # (P, n)
-            P = pts.shape[0]
-            E = np.eye(n)
-            Xp = pts[:, None, :] + hstep[:, :, None] * E[None, :, :]  # (P, n dir, n)
-            Xm = pts[:, None, :] - hstep[:, :, None] * E[None, :, :]
-            batch = np.concatenate([Xp.reshape(-1, n), Xm.reshape(-1, n)])
-            counter["nfev"] += batch.shape[0]
-            Fb = np.asarray(self.prob.f(batch, np.tile(p, (batch.shape[0], 1))), dtype=float)
-            Fp = Fb[: P * n].reshape(P, n, n)
-            Fm = Fb[P * n :].reshape(P, n, n)
-            # (P, direction, component) -> J[P, component, direction]
-            J = np.transpose((Fp - Fm) / (2.0 * hstep[:, :, None]), (0, 2, 1))
-        else:
-            if self.prob.jac is None:
-                counter["nfev"] += 2 * n * pts.shape[0]
-            J = np.array([self.prob.jac_x_dense(x, p) for x in pts])
-        return J.reshape(*Xc.shape, n)
+        if self.prob.jac is None:
+            counter["nfev"] += 2 * self.n * pts.shape[0]  # central differences
+        return self.prob.jac_x_many(pts, P).reshape(*Xc.shape, self.n)
 
     def eval_fp(
         self,
@@ -236,12 +218,10 @@ class Collocation:
         located where the tangent's parameter component vanishes moves by the square of
         it), otherwise a central difference (two sweeps).
         """
-        pts = Xc.reshape(-1, self.n)
-        p = self.full_p(lam)
         if self.prob.dfdp is not None and (exact or F is None):
+            pts, P = self._points(Xc, lam)
             counter["njev"] += pts.shape[0]
-            D = np.array([self.prob.jac_p(x, p, self.param) for x in pts])
-            return D.reshape(Xc.shape)
+            return self.prob.jac_p_many(pts, P, self.param).reshape(Xc.shape)
         if F is not None:
             h = math.sqrt(np.finfo(float).eps) * max(1.0, abs(lam))
             return (self.eval_f(Xc, lam + h, counter) - F) / h

@@ -2,7 +2,9 @@
 
 The model always receives its whole parameter vector ``p``; the engine moves one or two
 named slots of it. Missing derivatives are computed by central finite differences (batched
-when the field is vectorised over a leading axis).
+when the field is vectorised over a leading axis). Fields whose derivatives are vectorised too
+(``vectorized_derivatives``) are evaluated at many points with one call per sweep
+(:meth:`Problem.rhs_many`, :meth:`Problem.jac_x_many`, :meth:`Problem.jac_p_many`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,14 @@ class Problem:
         Names of the parameters, used in results and messages.
     vectorized : bool
         Whether ``f`` accepts a leading batch axis.
+    vectorized_derivatives : bool
+        Whether the given ``jac`` and ``dfdp`` accept a leading batch axis too (requires
+        ``vectorized=True`` and at least one of them): besides the single-point calls above,
+        ``jac(X, P) -> (k, n, n)`` (dense) and ``dfdp(X, P) -> (k, n, m)`` for ``X`` of shape
+        ``(k, n)`` and ``P`` of shape ``(k, m)`` (row ``i`` of ``P`` belongs to row ``i`` of
+        ``X``). Sweeps over many points (the collocation of periodic orbits) then make one
+        call instead of one per point. Results must equal the stacked single-point values.
+        The batched shapes are checked once at construction (with ``k = 2``).
     """
 
     f: ArrayFn
@@ -52,6 +62,7 @@ class Problem:
     dfdp: ArrayFn | None = None
     names: tuple[str, ...] = field(default=())
     vectorized: bool = False
+    vectorized_derivatives: bool = False
 
     def __post_init__(self) -> None:
         if not callable(self.f):
@@ -81,6 +92,53 @@ class Problem:
             )
         if not np.all(np.isfinite(value)):
             raise ContinuationError(f"f(x0, p0) is not finite: {value}")
+        for flag in ("vectorized", "vectorized_derivatives"):
+            if not isinstance(getattr(self, flag), bool | np.bool_):
+                raise ContinuationError(
+                    f"{flag} must be True or False, got {getattr(self, flag)!r}"
+                )
+        if self.vectorized_derivatives and not self.vectorized:
+            raise ContinuationError(
+                "vectorized_derivatives=True requires vectorized=True (f batched as well)"
+            )
+        if self.vectorized:
+            self._check_batched()
+
+    def _check_batched(self) -> None:
+        """One batched call of each vectorised callable (k = 2) to check the shapes."""
+        n, m, k = self.n, self.m, 2
+        X = np.tile(self.x0, (k, 1))
+        P = np.tile(self.p0, (k, 1))
+        shape = np.shape(self.f(X.copy(), P.copy()))
+        if shape != (k, n):
+            raise ContinuationError(
+                f"f(X, P) with X of shape {X.shape} returned shape {shape}, expected {(k, n)} "
+                "(vectorized=True: f must accept a leading batch axis)"
+            )
+        if not self.vectorized_derivatives:
+            return
+        if self.jac is None and self.dfdp is None:
+            raise ContinuationError(
+                "vectorized_derivatives=True needs jac or dfdp (got neither: finite "
+                "differences are batched through f already)"
+            )
+        for name, fn, expected in (
+            ("jac", self.jac, (k, n, n)),
+            ("dfdp", self.dfdp, (k, n, m)),
+        ):
+            if fn is None:
+                continue
+            value = fn(X.copy(), P.copy())
+            if sp.issparse(value):
+                raise ContinuationError(
+                    f"{name}(X, P) returned a sparse matrix; with vectorized_derivatives=True "
+                    f"it must return a dense array of shape {expected}"
+                )
+            if np.shape(value) != expected:
+                raise ContinuationError(
+                    f"{name}(X, P) with X of shape {X.shape} returned shape "
+                    f"{np.shape(value)}, expected {expected} (vectorized_derivatives=True)"
+                )
 
     @property
     def n(self) -> int:
@@ -147,6 +205,48 @@ class Problem:
                 D[:, j] = (self.rhs(x, pp) - self.rhs(x, pm)) / (2.0 * h[c])
         return D if index is None else D[:, 0]
 
+    # -- evaluations at many points (one call per sweep when the problem allows it) -----------
+    def rhs_many(self, X: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """``f`` at the rows of ``X`` ``(k, n)`` with parameters ``P`` ``(k, m)``: ``(k, n)``."""
+        if self.vectorized:
+            return np.asarray(self.f(X, P), dtype=float).reshape(X.shape)
+        return np.array([self.rhs(x, p) for x, p in zip(X, P, strict=True)]).reshape(X.shape)
+
+    def jac_x_many(self, X: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """Dense ``∂f/∂x`` at the rows of ``X`` ``(k, n)`` with ``P`` ``(k, m)``: ``(k, n, n)``.
+
+        One call of ``jac`` when it is vectorised, one batched call of ``f`` for central
+        differences when only ``f`` is (steps as in :meth:`jac_x`), else one call per row.
+        """
+        k, n = X.shape
+        if self.jac is not None and self.vectorized_derivatives:
+            return np.asarray(self.jac(X, P), dtype=float).reshape(k, n, n)
+        if self.jac is None and self.vectorized:
+            h = _fd_step(X)  # (k, n): the same steps as _fd_x per row
+            E = np.eye(n)
+            Xp = X[:, None, :] + h[:, :, None] * E[None, :, :]  # (k, direction, n)
+            Xm = X[:, None, :] - h[:, :, None] * E[None, :, :]
+            batch = np.concatenate([Xp.reshape(-1, n), Xm.reshape(-1, n)])
+            Pb = np.repeat(np.concatenate([P, P]), n, axis=0)
+            Fb = np.asarray(self.f(batch, Pb), dtype=float)
+            Fp = Fb[: k * n].reshape(k, n, n)
+            Fm = Fb[k * n :].reshape(k, n, n)
+            # (k, direction, component) -> J[k, component, direction]
+            return np.transpose((Fp - Fm) / (2.0 * h[:, :, None]), (0, 2, 1))
+        return np.array([self.jac_x_dense(x, p) for x, p in zip(X, P, strict=True)]).reshape(
+            k, n, n
+        )
+
+    def jac_p_many(self, X: np.ndarray, P: np.ndarray, index: int | None = None) -> np.ndarray:
+        """``∂f/∂p`` at the rows of ``X`` ``(k, n)`` with ``P`` ``(k, m)``: ``(k, n, m)``, or
+        only column ``index``: ``(k, n)``. One call of ``dfdp`` when it is vectorised."""
+        k, n = X.shape
+        if self.dfdp is not None and self.vectorized_derivatives:
+            D = np.asarray(self.dfdp(X, P), dtype=float).reshape(k, n, self.m)
+            return D if index is None else D[:, :, index]
+        D = np.array([self.jac_p(x, p, index) for x, p in zip(X, P, strict=True)])
+        return D.reshape((k, n, self.m) if index is None else (k, n))
+
     def _fd_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         n = self.n
         h = _fd_step(x)
@@ -176,4 +276,5 @@ class Problem:
             dfdp=self.dfdp,
             names=self.names,
             vectorized=self.vectorized,
+            vectorized_derivatives=self.vectorized_derivatives,
         )

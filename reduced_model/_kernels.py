@@ -869,3 +869,30 @@ def dfdpv(x, pv, slots, full):
         for k in range(n):
             D[k, jj] = outc[k].imag / _H
     return D
+
+
+@njit(cache=True)
+def dfdpv_batch(X, pv, slots, full):
+    """:func:`dfdpv` at the rows of X (m, n) -> (m, n, len(slots)), one parameter vector.
+
+    The same complex steps as :func:`dfdpv` (bit for bit): the stepped slot is restored to its
+    real value after each direction instead of re-copying the whole vector.
+    """
+    m, n = X.shape
+    ns = slots.shape[0]
+    D = np.empty((m, n, ns))
+    xc = np.empty(n, dtype=np.complex128)
+    pc = pv.astype(np.complex128)
+    outc = np.empty(n, dtype=np.complex128)
+    aux = np.empty(N_AUX, dtype=np.complex128)
+    for i in range(m):
+        for k in range(n):
+            xc[k] = X[i, k]
+        for jj in range(ns):
+            s = slots[jj]
+            pc[s] += 1j * _H
+            _eval(xc, pc, outc, aux, full)
+            pc[s] = pv[s]
+            for k in range(n):
+                D[i, k, jj] = outc[k].imag / _H
+    return D

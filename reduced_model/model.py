@@ -688,6 +688,15 @@ class GroundModel:
             for a straight run at ``V0`` with the new values (model_spec §5.2: ``V0`` and
             ``mu`` set the thrust). Trims are cached by the free values. With ``retrim=False``
             the thrust stays at the model's value. Ignored when ``"thrust"`` is free.
+
+        Notes
+        -----
+        The callables are vectorised (``Problem(..., vectorized=True,
+        vectorized_derivatives=True)``): besides one state ``x`` ``(n,)`` with ``p`` ``(m,)``
+        (-> ``(n,)``, ``(n, n)``, ``(n, m)``), they take a batch ``x`` ``(k, n)`` with ``p``
+        ``(m,)`` or ``(k, m)`` (-> ``(k, n)``, ``(k, n, n)``, ``(k, n, m)``). Rows sharing one
+        parameter vector are evaluated by one kernel call with one (cached) trim, so a batch
+        equals the stacked single-point results to round-off (bit for bit, in fact).
         """
         names = tuple(free)
         if len(set(names)) != len(names):
@@ -737,39 +746,85 @@ class GroundModel:
                 pv[_k.THRUST], tr = trim_at(p)
             return pv, tr
 
-        def check(x: Any) -> np.ndarray:
-            X = np.ascontiguousarray(np.asarray(x, dtype=float))
-            if X.shape != (n_state,):
-                raise ValueError(f"state must have shape ({n_state},), got {X.shape}")
-            return X
+        m_free = len(names)
+        slots = np.array(
+            [_k.THRUST if n == "thrust" else _k.INDEX.get(n, _k.THRUST) for n in names]
+            + [_k.THRUST],  # last column: d f / d F_t, for the trim sensitivity
+            dtype=np.int64,
+        )
+        v0_cols = np.array([j for j, n in enumerate(names) if n == "V0"], dtype=np.int64)
+        trim_cols = np.array([names.index(n) for n in trim_names], dtype=np.int64)
+
+        def groups(x: Any, p: Any) -> tuple[np.ndarray, bool, list[tuple[Any, np.ndarray]]]:
+            """States as a contiguous ``(k, n)`` batch, whether one state was given, and the
+            row sets sharing one parameter vector (each gets one kernel call and one trim)."""
+            X = np.asarray(x, dtype=float)
+            if X.shape == (n_state,):
+                return np.ascontiguousarray(X[None, :]), True, [(slice(None), p)]
+            if X.ndim != 2 or X.shape[1] != n_state:
+                raise ValueError(
+                    f"state must have shape ({n_state},) or (k, {n_state}), got {X.shape}"
+                )
+            X = np.ascontiguousarray(X)
+            P = np.asarray(p, dtype=float)
+            if P.shape == (m_free,):
+                return X, False, [(slice(None), P)]
+            if P.shape != (X.shape[0], m_free):
+                raise ValueError(
+                    f"p must have shape ({m_free},) or ({X.shape[0]}, {m_free}) for states of "
+                    f"shape {X.shape}, got {P.shape}"
+                )
+            if np.all(P == P[0]):  # the usual case (a collocation sweep): one call
+                return X, False, [(slice(None), P[0])]
+            uniq, inverse = np.unique(P, axis=0, return_inverse=True)
+            inverse = inverse.reshape(-1)
+            return X, False, [(np.flatnonzero(inverse == g), row) for g, row in enumerate(uniq)]
 
         def f(x: Any, p: Any) -> np.ndarray:
-            pv, _ = pv_of(p)
-            return _k.rhs_batch(check(x)[None, :], pv, full)[0]
+            X, single, parts = groups(x, p)
+            if single or len(parts) == 1:
+                pv, _ = pv_of(parts[0][1])
+                out = _k.rhs_batch(X, pv, full)
+                return out[0] if single else out
+            out = np.empty_like(X)
+            for rows, prow in parts:
+                pv, _ = pv_of(prow)
+                out[rows] = _k.rhs_batch(X[rows], pv, full)
+            return out
 
         def jac(x: Any, p: Any) -> np.ndarray:
-            pv, _ = pv_of(p)
-            return _k.jac_batch(check(x)[None, :], pv, full)[0]
+            X, single, parts = groups(x, p)
+            if single or len(parts) == 1:
+                pv, _ = pv_of(parts[0][1])
+                J = _k.jac_batch(X, pv, full)
+                return J[0] if single else J
+            J = np.empty((X.shape[0], n_state, n_state))
+            for rows, prow in parts:
+                pv, _ = pv_of(prow)
+                J[rows] = _k.jac_batch(X[rows], pv, full)
+            return J
 
-        def dfdp(x: Any, p: Any) -> np.ndarray:
+        def dfdp_rows(X: np.ndarray, p: Any) -> np.ndarray:
+            """``(k, n, m)`` for states ``X`` sharing the parameter values ``p``."""
             pv, tr = pv_of(p)
-            X = check(x)
-            slots = np.array(
-                [_k.THRUST if n == "thrust" else _k.INDEX.get(n, _k.THRUST) for n in names],
-                dtype=np.int64,
-            )
-            D = _k.dfdpv(X, pv, np.append(slots, _k.THRUST), full)
-            out = D[:, :-1].copy()
-            dfdT = D[:, -1]
-            for j, n in enumerate(names):
-                if n == "V0":
-                    out[:, j] = 0.0
+            D = _k.dfdpv_batch(X, pv, slots, full)
+            out = D[:, :, :-1].copy()
+            out[:, :, v0_cols] = 0.0  # V0 enters only through the trimmed thrust
             if do_trim and tr is not None:
-                pp = np.asarray(p, dtype=float).reshape(len(names))
+                pp = np.asarray(p, dtype=float).reshape(m_free)
                 changes = {n: float(pp[names.index(n)]) for n in trim_names}
                 sens = self._trim_sensitivity(tr, self.params.replace(**changes), trim_names)
-                for n, s in zip(trim_names, sens, strict=True):
-                    out[:, names.index(n)] += dfdT * s
+                out[:, :, trim_cols] += D[:, :, -1:] * sens[None, None, :]
+            return out
+
+        def dfdp(x: Any, p: Any) -> np.ndarray:
+            X, single, parts = groups(x, p)
+            if single or len(parts) == 1:
+                out = dfdp_rows(X, parts[0][1])
+                return out[0] if single else out
+            out = np.empty((X.shape[0], n_state, m_free))
+            for rows, prow in parts:
+                out[rows] = dfdp_rows(X[rows], prow)
             return out
 
         return VectorField(

@@ -139,7 +139,8 @@ def steering_problem(
     trim = model.trim_straight()
     vf = model.vector_field(free=("steer_angle",))
     p0 = np.array([0.0])
-    prob = Problem(vf.f, trim.x, p0, jac=vf.jac, dfdp=vf.dfdp, names=vf.names)
+    prob = Problem(vf.f, trim.x, p0, jac=vf.jac, dfdp=vf.dfdp, names=vf.names,
+                   vectorized=True, vectorized_derivatives=True)  # fmt: skip
     return prob, model, trim
 
 
