@@ -644,11 +644,20 @@ def continue_curve(
 
 
 class _History:
-    """The accepted points and tangents of a run in growing arrays, for the return test."""
+    """The accepted points and tangents of a run in growing arrays, for the return test.
+
+    The points are also grouped in consecutive blocks of ``_BLOCK`` with their bounding box
+    (componentwise min and max), so that the return test only looks at the blocks that can
+    hold a point near the current step: O(k / _BLOCK) work per step instead of O(k).
+    """
+
+    _BLOCK = 32
 
     def __init__(self, y: np.ndarray, t: np.ndarray) -> None:
         self.Y = np.empty((64, y.size))
         self.T = np.empty((64, y.size))
+        self.lo = np.empty((2, y.size))  # bounding box of block b: lo[b] <= Y[rows] <= hi[b]
+        self.hi = np.empty((2, y.size))
         self.k = 0
         self.append(y, t)
 
@@ -658,7 +667,29 @@ class _History:
             self.T = np.vstack([self.T, np.empty_like(self.T)])
         self.Y[self.k] = y
         self.T[self.k] = t
+        b, first = divmod(self.k, self._BLOCK)
+        if b == self.lo.shape[0]:
+            self.lo = np.vstack([self.lo, np.empty_like(self.lo)])
+            self.hi = np.vstack([self.hi, np.empty_like(self.hi)])
+        if first == 0:
+            self.lo[b] = y
+            self.hi[b] = y
+        else:
+            np.minimum(self.lo[b], y, out=self.lo[b])
+            np.maximum(self.hi[b], y, out=self.hi[b])
         self.k += 1
+
+    def _candidates(self, y: np.ndarray, w: np.ndarray, radius: float) -> np.ndarray:
+        """Indices in ``[1, k - 2]`` of the points of every block whose bounding box comes
+        within ``radius`` (weighted norm) of ``y``: a superset of the points that do."""
+        nb = (self.k + self._BLOCK - 1) // self._BLOCK
+        gap = np.maximum(self.lo[:nb] - y, 0.0) + np.maximum(y - self.hi[:nb], 0.0)
+        lower = np.sum(w * gap * gap, axis=1)  # squared distance from y to each box
+        blocks = np.flatnonzero(~(lower > radius * radius))  # NaN keeps a block (no pruning)
+        if blocks.size == 0:
+            return blocks
+        idx = (blocks[:, None] * self._BLOCK + np.arange(self._BLOCK)[None, :]).ravel()
+        return idx[(idx >= 1) & (idx <= self.k - 2)]
 
     def returned_to(
         self, y: np.ndarray, d: np.ndarray, dd: float, t_new: np.ndarray, w: np.ndarray
@@ -669,21 +700,32 @@ class _History:
         chord, between its ends, the new tangent is parallel to the point's (cos > 0.9: not
         the other side of a hairpin) and the curve went farther than two step lengths from
         the point after it (not the neighbours of the step itself).
+
+        Such a point is within ``sqrt(17/16)`` step lengths of ``y`` (Pythagoras in the
+        weighted norm: ``|rel|^2 = tau^2 dd + dist^2 <= dd + dd/16``), so only the blocks whose
+        bounding box lies within ``1.25`` step lengths are scanned (the margin is far above
+        rounding): the same decision as a scan of all earlier points.
         """
         if self.k < 4:
             return -1
-        Y, T = self.Y[1 : self.k - 1], self.T[1 : self.k - 1]  # neither the start nor y
+        step = np.sqrt(dd)
+        rows = self._candidates(y, w, 1.25 * step)
+        if rows.size == 0:
+            return -1
+        Y, T = self.Y[rows], self.T[rows]
         rel = Y - y
         tau = (rel * w) @ d / dd
         foot = rel - tau[:, None] * d[None, :]
         dist = np.sqrt(np.sum(w * foot * foot, axis=1))
-        step = np.sqrt(dd)
         near = (tau >= 0.0) & (tau <= 1.0) & (dist <= 0.25 * step) & ((T * w) @ t_new > 0.9)
-        for j in np.flatnonzero(near)[np.argsort(dist[near])]:
-            later = self.Y[j + 2 : self.k]
-            gone = np.sqrt(np.max(np.sum(w * (later - Y[j]) ** 2, axis=1)))
+        hits = np.flatnonzero(near)
+        # nearest first; equal distances by index (a definite order, independent of the rows)
+        for i in hits[np.lexsort((rows[hits], dist[hits]))]:
+            j = int(rows[i])
+            later = self.Y[j + 1 : self.k]
+            gone = np.sqrt(np.max(np.sum(w * (later - self.Y[j]) ** 2, axis=1)))
             if gone > 2.0 * step:
-                return int(j) + 1
+                return j
         return -1
 
 
