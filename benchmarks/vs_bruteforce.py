@@ -134,7 +134,7 @@ LIFTOFF_LOAD = SimulationLimits().liftoff_load
 """A tyre load below this [N] counts as off the ground (the simulator's threshold)."""
 GROUND_LOOP_BETA = math.pi / 2
 """|β| beyond this [rad] after the step: the aircraft has spun (a ground loop)."""
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 def final_attractor(outcome: str) -> str:
@@ -290,10 +290,14 @@ def _on_curves(theta: float, V: float, curves: Sequence[Curve]) -> bool:
 
 
 MAP_BRANCH_SETTINGS = DEFAULT_BRANCH_SETTINGS.replace(
-    detect_branch_points=False, detect_codim2=False
+    ds_max=0.5, detect_branch_points=False, detect_codim2=False
 )
-"""The study's step control without the branch-point test (a bordered determinant at every
-point) and the codim-2 tests: the map needs the stability and the LP/HB points only."""
+"""The study's step control with a 10x larger largest step and without the branch-point test
+(a bordered determinant at every point) and the codim-2 tests: the map needs the stability and
+the LP/HB points only. On F4 the five LP/HB points agree with the study's ds_max = 0.05 to
+1e-9 rad and 1e-6 m/s and the six segments are the same, with 316 instead of 2017 points
+(measured for ds_max 0.05, 0.2, 0.5, 1, 2; 0.27 s instead of 1.2 s); between points the map
+interpolates the speed linearly (points at most ~0.5 m/s of speed apart)."""
 
 
 def continuation_diagram(
@@ -517,15 +521,17 @@ def _state_at_end(ts: Any) -> np.ndarray:
 def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     """One time run (process-pool worker): plain data of how it ended.
 
-    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed, method)``. The run is
-    integrated in pieces of :data:`PIECE` seconds (at least the settle window + 40 s), each
+    ``job = (params, V0, theta, V_init, t_end, window, t_step, stop_speed, method, dt)``
+    (``dt`` the sample period [s]). The run is integrated in pieces of :data:`PIECE` seconds
+    (at least the settle window + 40 s; a remainder shorter than that is added to the piece
+    before it, so every piece holds a whole window to classify), each
     continued from the last state of the one before; it ends when the simulator ends a piece
     (settled, or a failure status), at
     ``t_end``, or with the status ``ground-loop`` after a piece in which |β| exceeded
     :data:`GROUND_LOOP_BETA` (the aircraft spun: like a lift-off, the motion has left the
     taxiing regime the map is about).
     """
-    params, V0, theta, V_init, t_end, window, t_step, stop_speed, method = job
+    params, V0, theta, V_init, t_end, window, t_step, stop_speed, method, dt = job
     t0 = time.perf_counter()
     model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
     x = straight_run_initial_state(model, V_init)
@@ -534,8 +540,10 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
     t_a, beta_max, V_min, status = 0.0, 0.0, math.inf, None
     piece = max(PIECE, window + 40.0)
     while True:
-        t_b = min(t_a + piece, t_end)
-        ts = simulate(model, x, t_b, steer, t_start=t_a, method=method, sample_period=0.1,
+        t_b = t_a + piece
+        if t_b > t_end - piece:
+            t_b = t_end
+        ts = simulate(model, x, t_b, steer, t_start=t_a, method=method, sample_period=dt,
                       limits=limits, stop_when_settled=True, settle_window=window)  # fmt: skip
         after = ts.t >= t_step
         if after.any():
@@ -560,7 +568,9 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
         msg = f"|beta| reached {beta_max:.3g} rad by t = {ts.t[-1]:.4g} s"
         out.update(kind="transient", V_mean=math.nan, message=msg)
     elif ts.success:
-        oc = classify(ts, window=min(window, max(ts.t[-1] - max(t_a, t_step), 1e-3)))
+        # the piece's data after the step, less the last sample (classify drops it)
+        span = ts.t[-1] - max(t_a, t_step) - 2.0 * dt
+        oc = classify(ts, window=min(window, max(span, 1e-3)))
         out.update(kind=str(oc.kind), V_mean=float(oc.mean.get("V", math.nan)),
                    V_spread=float(oc.spread.get("V", math.nan)), message=oc.message)  # fmt: skip
     else:
@@ -650,7 +660,7 @@ def brute_force(
             i, j = cells[k]
             job = (params, V0, float(thetas[i]), float(V_inits[j]), settings["t_end"],
                    settings["window"], settings["t_step"], settings["stop_speed"],
-                   settings["method"])  # fmt: skip
+                   settings["method"], settings["sample_period"])  # fmt: skip
             futures[pool.submit(run_cell, job)] = (i, j)
         for n, fut in enumerate(as_completed(futures), start=1):
             r = runs[futures[fut]] = fut.result()
@@ -699,7 +709,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--t-end", type=float, default=3000.0, help="longest run [s]")
     ap.add_argument("--stop-speed", type=float, default=0.05,
                     help="a run ends as 'stopped' below this speed [m/s]")  # fmt: skip
-    ap.add_argument("--window", type=float, default=60.0, help="settle window [s]")
+    ap.add_argument("--window", type=float, default=150.0,
+                    help="settle window [s] (5.6 periods of the slowest cycle, 27 s)")  # fmt: skip
+    ap.add_argument("--sample-period", type=float, default=0.02,
+                    help="sample period of the runs [s] (the periodic test compares sampled "
+                         "extremes: 0.1 s misses the sharp speed minima of the relaxation cycles "
+                         "by more than its 1e-3 tolerance)")  # fmt: skip
     ap.add_argument("--method", default="LSODA", choices=("LSODA", "Radau", "BDF"),
                     help="stiff integrator of the runs")  # fmt: skip
     ap.add_argument("--t-step", type=float, default=1.0, help="time of the steering step [s]")
@@ -730,7 +745,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     V_inits = np.linspace(args.v_min, args.v_max, n_v)
     cells = [(i, j) for i in range(n_theta) for j in range(n_v)]
     settings = {"t_end": args.t_end, "window": args.window, "t_step": args.t_step,
-                "stop_speed": args.stop_speed, "method": args.method}  # fmt: skip
+                "stop_speed": args.stop_speed, "method": args.method,
+                "sample_period": args.sample_period}  # fmt: skip
     key = cache_key(param_path.read_bytes(), V0, thetas, V_inits, settings)
     cache = args.cache_dir / f"bruteforce_{key}.json"
     src = _model_source_hash()
@@ -809,7 +825,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ends = Counter(r["status"] if r["status"] != "completed" else r["kind"]
                    for r in runs.values())  # fmt: skip
     print(f"\n(b) brute-force map: {t_brute:.2f} s ({note}; t_end {args.t_end:g} s, settle "
-          f"window {args.window:g} s, stop speed {args.stop_speed:g} m/s, {args.method}); "
+          f"window {args.window:g} s, samples every {args.sample_period:g} s, stop speed "
+          f"{args.stop_speed:g} m/s, {args.method}); "
           "run ends: "
           + ", ".join(f"{k} {v}" for k, v in sorted(ends.items())))  # fmt: skip
     sims = sorted(r["t_final"] for r in runs.values())
