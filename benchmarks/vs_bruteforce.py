@@ -572,7 +572,9 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
         span = ts.t[-1] - max(t_a, t_step) - 2.0 * dt
         oc = classify(ts, window=min(window, max(span, 1e-3)))
         out.update(kind=str(oc.kind), V_mean=float(oc.mean.get("V", math.nan)),
-                   V_spread=float(oc.spread.get("V", math.nan)), message=oc.message)  # fmt: skip
+                   V_spread=float(oc.spread.get("V", math.nan)), message=oc.message,
+                   period=float(oc.period), V_lo=float(oc.minimum.get("V", math.nan)),
+                   V_hi=float(oc.maximum.get("V", math.nan)))  # fmt: skip
     else:
         out.update(kind="failed", V_mean=math.nan, message=ts.message)
     out["wall_time"] = time.perf_counter() - t0

@@ -209,3 +209,40 @@ def test_vs_auto_cusp_refinement_converges_to_the_closed_form() -> None:
     np.testing.assert_allclose(R.params, [0.0, 0.0], rtol=0, atol=1e-12)
     # the independent residual check agrees: on the equilibrium, singular, w.B(v, v) = 0
     assert max(vs.cusp_residuals(case, R)) < 1e-12
+
+
+def test_vs_bruteforce_runner_recognises_a_relaxation_cycle() -> None:
+    """A run on the shipped set's slow relaxation cycle (θ_l = 0.3347 rad, period ~27 s, sharp
+    speed minima near 0.5 m/s) is classified periodic by the runner's default window and
+    sample period; its period and speed range are those of an independent run of the same
+    manoeuvre sampled ten times finer (dt 0.002 s, one piece), measured over its last period
+    from its speed maxima: period to 0.05 s, extremes to 2e-3 m/s (the sampling error of the
+    0.02 s samples at the sharp minimum is ~1e-3 m/s)."""
+    vs = _load("vs_bruteforce")
+    from scipy.signal import find_peaks
+
+    from reduced_model import (
+        GroundModel,
+        SimulationLimits,
+        SteerStep,
+        default_parameters,
+        straight_run_initial_state,
+    )
+    from reduced_model.simulate import simulate
+
+    params = default_parameters()
+    theta, V_init, t_end = 0.3347, 5.0, 400.0
+    run = vs.run_cell((params, 77.0, theta, V_init, t_end, 150.0, 1.0, 0.05, "LSODA", 0.02))
+    assert run["status"] == "completed" and run["kind"] == "periodic", run
+    model = GroundModel(params)
+    x = straight_run_initial_state(model, V_init)
+    # the runner's stop floor (the cycle dips to 0.46 m/s, below the simulator's 0.5 m/s)
+    ref = simulate(model, x, run["t_final"], SteerStep(theta, 1.0), method="LSODA",
+                   sample_period=0.002, limits=SimulationLimits(stop_speed=0.05))  # fmt: skip
+    t, V = ref.t[:-1], ref.channel("V")[:-1]
+    peaks, _ = find_peaks(V, prominence=1.0)
+    T_ref = float(t[peaks[-1]] - t[peaks[-2]])
+    one = (t >= t[peaks[-2]]) & (t <= t[peaks[-1]])
+    assert run["period"] == pytest.approx(T_ref, abs=0.05)
+    assert run["V_hi"] == pytest.approx(float(V[one].max()), abs=2e-3)
+    assert run["V_lo"] == pytest.approx(float(V[one].min()), abs=2e-3)
