@@ -13,6 +13,7 @@ import pytest
 
 from continuation import Problem
 from reduced_model import GroundModel, spec_parameters
+from reduced_model import _kernels as _k
 
 MODEL = GroundModel(spec_parameters())
 TRIM = MODEL.trim_straight(77.0)
@@ -108,3 +109,48 @@ def test_problem_accepts_the_batched_vector_field() -> None:
     P = np.tile(np.array(vf.p0), (K, 1))
     np.testing.assert_array_equal(prob.jac_x_many(X, P), stacked(vf.jac, X, P))
     np.testing.assert_array_equal(prob.jac_p_many(X, P, 0), stacked(vf.dfdp, X, P)[:, :, 0])
+
+
+def reference_jacobian(x: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
+    """Complex step of every direction through the plain kernel (no memo, complex pv)."""
+    n = x.size
+    J = np.empty((n, n))
+    out = np.empty(n, dtype=complex)
+    aux = np.empty(_k.N_AUX, dtype=complex)
+    pc = pv.astype(complex)
+    for j in range(n):
+        xc = x.astype(complex)
+        xc[j] += 1j * _k._H
+        _k._eval(xc, pc, out, aux, full)
+        J[:, j] = out.imag / _k._H
+    return J
+
+
+def varied_states(n: int) -> np.ndarray:
+    """States near the trim, plus ones far from it: all tyres off the ground, struts on their
+    stops, large sideslip and yaw rate, reversed motion (every branch of the stroke rate)."""
+    X = batch_states(6, n)
+    x = X[0].copy()
+    extra = []
+    for i, value in ((8, x[8] - 0.3), (9, -0.05), (10, 0.26), (1, 25.0), (5, 1.5), (0, -3.0)):
+        y = x.copy()
+        y[i] = value
+        extra.append(y)
+    return np.vstack([X, extra])
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_memoised_complex_step_equals_plain_complex_step(full: bool) -> None:
+    # jac_batch and dfdpv_batch find the stroke-rate roots once per state for all directions;
+    # the reference steps each direction through the whole kernel
+    pv = MODEL.packed()
+    slots = np.array([_k.INDEX["steer_angle"], _k.INDEX["mu"], _k.THRUST], dtype=np.int64)
+    X = varied_states(15 if full else 12)
+    J = _k.jac_batch(X, pv, full)
+    D = _k.dfdpv_batch(X, pv, slots, full)
+    for i, x in enumerate(X):
+        ref = reference_jacobian(x, pv, full)
+        assert np.all(np.isfinite(ref))
+        np.testing.assert_allclose(J[i], ref, rtol=0, atol=1e-14 * np.abs(ref).max())
+        refp = _k.dfdpv(x, pv, slots, full)
+        np.testing.assert_allclose(D[i], refp, rtol=0, atol=1e-14 * np.abs(refp).max())
