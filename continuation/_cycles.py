@@ -59,8 +59,12 @@ _ADAPT_EVERY = 3
 # A step is rejected when the tangent turns more than ~26 degrees (poor predictor, risk of
 # jumping to another branch), unless the step is already minimal.
 _MIN_TANGENT_COS = 0.9
-# Newton iterations at or below which the step grows.
-_FAST_NEWTON = 3
+# Step control (see _next_step): the step is sized so that a correction needs about this
+# fraction of Settings.newton_max_iter Jacobian assemblies (at least _MIN_NOMINAL_ASSEMBLIES),
+# and so that the tangent turns by about half the angle at which a step is rejected.
+_NOMINAL_ASSEMBLY_FRACTION = 0.5
+_MIN_NOMINAL_ASSEMBLIES = 2.0
+_NOMINAL_ANGLE = 0.5 * math.acos(_MIN_TANGENT_COS)
 # Chord corrector: a fresh Jacobian when an update is larger than this fraction of the
 # previous one, and a cap on the updates of one correction (cheap: a residual and a solve).
 _CHORD_CONTRACTION = 0.3
@@ -68,6 +72,9 @@ _CHORD_MAX_ITER = 40
 # Unbounded-period detection (only without an explicit period_bound): see _unbounded_period.
 _UNBOUNDED_MIN_STEPS = 5
 _UNBOUNDED_FRACTION = 1e-6
+# Closing in on the Hopf point that ends a family (see _approach_hopf_end): the fraction of the
+# estimated distance from the smallest orbit to it covered by the last step.
+_HOPF_END_FRACTION = 0.9
 # Trust of the multipliers (see _counts). The trivial multiplier's distance from 1 is the
 # accuracy estimate of the whole computed set (same monodromy, same rounding): up to
 # _TRIVIAL_TRUST the counts are trusted as they are; up to _TRIVIAL_TRUST_MAX only when no
@@ -128,8 +135,9 @@ class CycleBranch:
         Why the run ended.
     counters : mapping
         ``nfev`` and ``njev`` (point evaluations of ``f`` and of ``∂f/∂x``), ``newton_iterations``,
-        ``lu_factorizations``, ``rejected_steps``, ``mesh_adaptations``, ``floquet_sweeps``,
-        ``wall_time`` (s).
+        ``lu_factorizations``, ``rejected_steps``, ``mesh_adaptations``, ``mesh_reverts``
+        (adaptations undone because the corrector failed from the orbit moved to the new
+        mesh), ``floquet_sweeps``, ``wall_time`` (s).
     """
 
     p: np.ndarray
@@ -411,8 +419,9 @@ class _Point:
     mu: np.ndarray
     counts: tuple[int, int, int]
     s: float
-    orig: tuple[Collocation, np.ndarray] | None = None
-    """The orbit on the mesh it was solved on, when ``col``/``u`` were moved to a new mesh."""
+    orig: tuple[Collocation, np.ndarray, np.ndarray] | None = None
+    """The orbit and its tangent on the mesh they were solved on, when ``col``/``u``/``v`` were
+    moved to a new mesh."""
 
 
 class _Solver:
@@ -435,11 +444,14 @@ class _Solver:
     update is applied as a final correction (quadratic from there).
 
     The step control needs to know how hard the correction was; it is given the number of
-    iterations *full* Newton would have taken from the same predictor, estimated from the
-    first two updates (those of chord and full Newton agree to first order): with
-    ``K = |du2| / |du1|^2`` full Newton's updates follow ``e(k+1) = K e(k)^2`` from
-    ``e(1) = |du1|`` (the step sequence is then that of full Newton up to borderline cases:
-    measured on the UAV's family, 2 of the first 23 steps decided differently).
+    Jacobian assemblies the correction took (the final exact one at the orbit not counted;
+    those of a failed chord attempt included): the dominant cost of a step, and the quantity
+    ``Settings.newton_max_iter`` caps, so that it also measures the distance to a failure.
+    (An earlier version estimated the iterations *full* Newton would need from the first two
+    updates, ``e(k+1) = K e(k)^2``; on stiff fields the updates contract only linearly over
+    the first iterations, ``|du2| / |du1| ~ 0.2-0.7`` whatever the step, so the estimate
+    never fell to the growth threshold again once past such a stretch: the UAV's family kept
+    a step of 0.04 for 450 orbits while the corrector converged from steps 3x longer.)
     A correction the chord iteration fails without any refresh is retried with full Newton.
     """
 
@@ -463,10 +475,10 @@ class _Solver:
     ) -> tuple[np.ndarray, int, Any, np.ndarray] | None:
         """Solve ``G(u) = 0``, ``row · u = target``; ``None`` when the corrector fails.
 
-        Returns ``(u, iterations, lu, Jx)``: ``iterations`` is the estimated number of full
-        Newton iterations (see the class docstring), ``lu`` and ``Jx`` are exact within one
-        corrector tolerance of ``u``. ``Settings.newton_max_iter`` caps the Jacobian
-        assemblies, ``_CHORD_MAX_ITER`` the updates.
+        Returns ``(u, assemblies, lu, Jx)``: ``assemblies`` is the number of Jacobian
+        assemblies the correction took (see the class docstring), ``lu`` and ``Jx`` are exact
+        within one corrector tolerance of ``u``. ``Settings.newton_max_iter`` caps the
+        assemblies of one attempt, ``_CHORD_MAX_ITER`` the updates.
         """
         if not self.settings.chord_newton:
             return self._iterate(col, u0, dXref, row, target, chord=False)
@@ -478,6 +490,8 @@ class _Solver:
             # Newton would take (after a refresh it has taken Newton steps already)
             logger.debug("chord corrector failed; retrying with full Newton")
             res = self._iterate(col, u0, dXref, row, target, chord=False)
+            if res is not None:  # the failed chord attempt's matrix is part of the work
+                res = (res[0], res[1] + 1, res[2], res[3])
         return res
 
     def _iterate(self, col, u0, dXref, row, target, chord: bool):
@@ -487,7 +501,7 @@ class _Solver:
         Jx = None
         fresh = False  # whether lu was assembled at the iterate just updated
         assemblies = 0
-        norms: list[float] = []
+        last_norm = math.inf  # the last update kept
         exact_norm = math.inf  # update norm of the last iteration on a fresh matrix
         try:
             for _ in range(_CHORD_MAX_ITER):
@@ -527,20 +541,19 @@ class _Solver:
                         u = u + du
                     if u[-2] <= 0.0:
                         return None
-                    iters = _newton_equivalent([*norms, norm], tol) if chord else assemblies
-                    return u, iters, lu, Jx
+                    return u, assemblies, lu, Jx
                 if fresh:
                     if assemblies > 2 and norm > 2.0 * exact_norm:
                         return None  # diverging with the exact Jacobian
                     exact_norm = norm
-                if chord and not fresh and norm > _CHORD_CONTRACTION * norms[-1]:
+                if chord and not fresh and norm > _CHORD_CONTRACTION * last_norm:
                     # poor contraction: drop this update and take a Newton step from the
                     # last iterate instead (a chord update that grew would lead astray)
                     u, lu = u_before, None
                     continue
                 if not chord:
                     lu = None  # full Newton: a fresh matrix at every iterate
-                norms.append(norm)
+                last_norm = norm
         except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             # The field failed outside its domain (or SuperLU found the matrix exactly
             # singular): a failed correction, handled by a smaller step, not a lost run.
@@ -548,16 +561,55 @@ class _Solver:
         return None
 
 
-def _newton_equivalent(norms: list[float], tol: float) -> int:
-    """Iterations full Newton would need, from the first two chord updates (see _Solver)."""
-    if len(norms) < 2 or norms[0] <= tol:
-        return len(norms)
-    K = norms[1] / norms[0] ** 2
-    e, k = norms[0], 1
-    while e > tol and k < _CHORD_MAX_ITER:
-        e = K * e * e
-        k += 1
-    return k
+def _next_step(ds: float, assemblies: int, cos: float, st: Settings, after_reject: bool) -> float:
+    """The step after an accepted orbit, from the work of its correction and its tangent turn.
+
+    Parameters
+    ----------
+    ds : float
+        The step just taken (> 0, arclength units).
+    assemblies : int
+        Jacobian assemblies its correction took (:meth:`_Solver.correct`).
+    cos : float
+        Cosine of the angle between the new and the previous tangent (weighted product).
+    st : Settings
+        ``newton_max_iter``, ``step_increase``, ``step_decrease``, ``ds_min``, ``ds_max``.
+    after_reject : bool
+        Whether this step was reached by shrinking a rejected one.
+
+    Returns
+    -------
+    float
+        ``ds * f`` within ``[ds_min, ds_max]``, with
+        ``f = min(N_nom / N, alpha_nom / alpha)`` clipped to ``[step_decrease, step_increase]``
+        (and to at most 1 right after a rejection, so that the step does not grow straight
+        back into the failure): ``N`` the assemblies, ``N_nom`` the nominal
+        ``max(_MIN_NOMINAL_ASSEMBLIES, _NOMINAL_ASSEMBLY_FRACTION * newton_max_iter)``,
+        ``alpha`` the tangent turn and ``alpha_nom`` half the rejection angle.
+
+    Notes
+    -----
+    A work-based control in the sense of Allgower & Georg's step adaptation (hold a nominal
+    corrector effort and a nominal tangent angle; the angle grows linearly with the step on a
+    smooth branch). The effort is counted in Jacobian assemblies, not in estimated Newton
+    iterations: on stiff fields the first updates contract only linearly whatever the step
+    (measured on the UAV's family: ``|du2| / |du1| ≈ 0.2-0.3`` from steps 0.02 to 0.28), so
+    neither a contraction target nor a quadratic-convergence estimate tracks the step, while
+    the number of assemblies does (2, 3, 4, 5, 6 for steps 0.02 to 0.28 at θ = 0.53) and
+    reaches ``newton_max_iter`` just where the corrector starts to fail. Holding it at half
+    the cap keeps a margin of about a factor 2 in the step to that failure; a correction
+    with fewer assemblies lets the step grow by up to ``step_increase`` per orbit, one with
+    more shrinks it smoothly, without waiting for a rejection.
+    """
+    n_nom = max(_MIN_NOMINAL_ASSEMBLIES, _NOMINAL_ASSEMBLY_FRACTION * st.newton_max_iter)
+    factor = n_nom / max(assemblies, 1)
+    angle = math.acos(min(1.0, max(-1.0, cos)))
+    if angle > 0.0:
+        factor = min(factor, _NOMINAL_ANGLE / angle)
+    if after_reject:
+        factor = min(factor, 1.0)
+    factor = min(max(factor, st.step_decrease), st.step_increase)
+    return min(max(ds * factor, st.ds_min), st.ds_max)
 
 
 def _factorize(M: sp.csc_matrix) -> Any:
@@ -711,6 +763,7 @@ def continue_cycles(
         "lu_factorizations": 0,
         "rejected_steps": 0,
         "mesh_adaptations": 0,
+        "mesh_reverts": 0,
         "floquet_sweeps": 0,
     }
     st = settings
@@ -799,6 +852,7 @@ def continue_cycles(
 
     # ---- the continuation loop --------------------------------------------------------------
     steps_since_adapt = 0
+    after_reject = False
     while True:
         if len(points) >= st.max_steps:
             status, message = Status.MAX_STEPS, f"stopped after {st.max_steps} orbits (max_steps)"
@@ -811,13 +865,26 @@ def continue_cycles(
         res = solver.correct(col, prev.u + ds * prev.v, dX, row, base + ds)
         accepted = False
         if res is not None:
-            u_new, iters, lu, Jx = res
+            u_new, assemblies, lu, Jx = res
             v_new = _tangent(lu, col, prev.v)
             cos = float(np.sum(col.weights * v_new * prev.v))
             if cos >= _MIN_TANGENT_COS or ds <= st.ds_min * 1.0001:
                 accepted = True
         if not accepted:
             counter["rejected_steps"] += 1
+            after_reject = True
+            if res is None and prev.orig is not None:
+                # The corrector failed from an orbit just moved to an adapted mesh: go back to
+                # the mesh it was solved on and retry the same step there. On stiff orbits the
+                # interpolated orbit can be far from the collocation solution on the new mesh
+                # (F4 UAV family, theta 0.473: residual 15 against 4e-12 on the old mesh), so
+                # far that no step, however short, converges from it (not even with the
+                # parameter fixed), while from the old mesh the same step does.
+                oc, ou, ov = prev.orig
+                points[-1] = _Point(oc, ou, ov, prev.mu, prev.counts, prev.s)
+                counter["mesh_reverts"] += 1
+                steps_since_adapt = 0
+                continue
             ds *= st.step_decrease
             if ds < st.ds_min:
                 status = Status.NEWTON_FAILED
@@ -873,14 +940,23 @@ def continue_cycles(
         verdict = _back_at_equilibrium(points)
         if verdict is not None:
             # the last orbit is the first of the same family again (half a period out of
-            # phase), past the Hopf point where the family ends: drop it
+            # phase), past the Hopf point where the family ends: drop it, and close in on
+            # the end from the smallest orbit (so that where the family ends does not
+            # depend on where the step sequence happened to put that orbit)
             points.pop()
+            last = _approach_hopf_end(solver, points, multipliers, counts_of)
+            if last is not None:
+                _detect(solver, points[-1], last, specials, len(points) - 1, multipliers, st)
+                points.append(last)
+                if progress is not None:
+                    progress(len(points) - 1, float(last.u[-1]))
+                verdict = _back_at_equilibrium_message(points[-1])
             status, message = Status.CONVERGED, verdict.format(name=prob.names[lam_index])
             break
 
         # -- step size
-        if iters <= _FAST_NEWTON:
-            ds = min(ds * st.step_increase, st.ds_max)
+        ds = _next_step(ds, assemblies, cos, st, after_reject)
+        after_reject = False
 
         # -- mesh adaptation for the next step
         steps_since_adapt += 1
@@ -892,7 +968,7 @@ def continue_cycles(
             u_t = new_col.pack(col.transfer(X, new_col), T, lam)
             v_t = new_col.pack(col.transfer(Xv, new_col), vT, vl)
             v_t /= math.sqrt(float(np.sum(new_col.weights * v_t * v_t)))
-            points[-1] = _Point(new_col, u_t, v_t, new.mu, new.counts, new.s, (col, u_new))
+            points[-1] = _Point(new_col, u_t, v_t, new.mu, new.counts, new.s, (col, u_new, v_new))
             counter["mesh_adaptations"] += 1
     return finish(status, message)
 
@@ -944,11 +1020,43 @@ def _back_at_equilibrium(points: list[_Point]) -> str | None:
     big = max(_l2_amplitude(pt) for pt in points[:: max(1, len(points) // 50)])
     if not (a0 > a1 < a2 and a1 <= 1.5 * step and a1 <= 0.25 * big):
         return None
-    lam = points[-2].u[-1]
+    return _back_at_equilibrium_message(points[-2])
+
+
+def _back_at_equilibrium_message(pt: _Point) -> str:
     return (
-        f"the family shrinks back to an equilibrium (L2 amplitude {a1:.2e} at {{name}}="
-        f"{lam:.12g}): it ends at a Hopf point near there"
+        f"the family shrinks back to an equilibrium (L2 amplitude {_l2_amplitude(pt):.2e} at "
+        f"{{name}}={pt.u[-1]:.12g}): it ends at a Hopf point near there"
     )
+
+
+def _approach_hopf_end(solver, points: list[_Point], multipliers, counts_of) -> _Point | None:
+    """An orbit between the smallest computed one and the Hopf point where the family ends.
+
+    Near that end the L2 amplitude is linear in the arclength (it passes through zero there),
+    so the end lies ``a1 (s1 - s0) / (a0 - a1)`` beyond the smallest orbit ``(s1, a1)``; one
+    step of ``_HOPF_END_FRACTION`` of that distance along the tangent gives an orbit with
+    about ``1 - _HOPF_END_FRACTION`` of its amplitude (so ``lam`` about 100 times closer to the
+    Hopf value than a step's length allows). ``None`` when the correction fails or does not
+    shrink the orbit (the last computed orbit then ends the branch).
+    """
+    if len(points) < 2:
+        return None
+    p0, p1 = points[-2], points[-1]
+    a0, a1 = _l2_amplitude(p0), _l2_amplitude(p1)
+    if not a0 > a1 > 0.0:
+        return None
+    h = _HOPF_END_FRACTION * a1 * (p1.s - p0.s) / (a0 - a1)
+    col = p1.col
+    row = col.weights * p1.v
+    res = solver.correct(col, p1.u + h * p1.v, _dXref(col, p1.u), row, float(row @ p1.u) + h)
+    if res is None:
+        return None
+    u, _, lu, Jx = res
+    v = _tangent(lu, col, p1.v)
+    mu = multipliers(col, u, Jx)
+    pt = _Point(col, u, v, mu, counts_of(mu), p1.s + h)
+    return pt if _l2_amplitude(pt) < a1 else None
 
 
 def _land(solver, prev: _Point, new: _Point, end, multipliers, counts_of) -> _Point | None:
@@ -1144,7 +1252,7 @@ def _make_branch(prob, hb, lam_index, ncol, points, specials, status, message, c
     s = np.empty(k)
     for i, pt in enumerate(points):
         # the orbit on the mesh it was solved on (before any adaptation that followed it)
-        c, u = pt.orig if pt.orig is not None else (pt.col, pt.u)
+        c, u = (pt.orig[0], pt.orig[1]) if pt.orig is not None else (pt.col, pt.u)
         X, T, lam = c.split(u)
         ps[i] = c.full_p(lam)
         period[i] = T

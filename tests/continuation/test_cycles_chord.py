@@ -15,9 +15,9 @@ import pytest
 import scipy.sparse.linalg as spla
 from benchmark_problems import hopf_normal_form
 
-from continuation import Settings, SpecialPoint, continue_cycles
+from continuation import Settings, SpecialPoint, Status, continue_cycles
 from continuation._colloc import Collocation
-from continuation._cycles import _dXref, _newton_equivalent, _Solver
+from continuation._cycles import _dXref, _Solver
 
 MU, OMEGA = 0.25, 1.0
 
@@ -84,10 +84,11 @@ def test_chord_corrector_agrees_with_full_newton(perturbation: float) -> None:
     Xs, Ts, _ = col.split(u)
     assert np.max(np.abs(np.hypot(Xs[:, 0], Xs[:, 1]) - math.sqrt(MU))) < 1e-7
     assert abs(Ts - 2 * math.pi / OMEGA) < 1e-8
-    # fewer factorisations than full Newton's, and the step control sees full Newton's count
+    # fewer factorisations than full Newton's; the step control is told the assemblies made
+    # to converge (the exact one at the solution, for tangent and multipliers, not counted)
     assert counter["lu_factorizations"] < it_ref
     assert counter["newton_iterations"] > counter["lu_factorizations"]
-    assert abs(iters - it_ref) <= 1
+    assert iters == counter["lu_factorizations"] - 1
     # the Jacobians handed out (for the multipliers) are the exact ones at the solution ...
     Xc, _ = col.at_gauss(Xs)
     assert np.max(np.abs(Jx - _field_jacobian(Xc))) < 1e-7
@@ -101,14 +102,6 @@ def test_chord_corrector_agrees_with_full_newton(perturbation: float) -> None:
     w_chord /= np.linalg.norm(w_chord)
     z /= np.linalg.norm(z)
     assert min(np.linalg.norm(w_chord - z), np.linalg.norm(w_chord + z)) < 1e-6
-
-
-def test_newton_equivalent_follows_the_quadratic_model() -> None:
-    # e1 = 1e-2, K = e2 / e1^2 = 1: e = 1e-2, 1e-4, 1e-8, 1e-16 -> below 1e-10 at the 4th
-    assert _newton_equivalent([1e-2, 1e-4, 3e-5, 1e-5], 1e-10) == 4
-    assert _newton_equivalent([1e-12], 1e-10) == 1
-    # K = 10: e = 1e-3, 1e-5, 1e-9, 1e-17
-    assert _newton_equivalent([1e-3, 1e-5], 1e-10) == 4
 
 
 def test_branch_uses_two_factorisations_per_orbit_and_matches_closed_form() -> None:
@@ -132,8 +125,9 @@ def test_branch_uses_two_factorisations_per_orbit_and_matches_closed_form() -> N
 
 def test_full_newton_setting_gives_the_same_orbits():
     """Settings(chord_newton=False): a fresh Jacobian per iteration (one LU per Newton
-    iteration, plus the one for the tangent at the landing on the bound), the same orbits
-    and step sequence here, more factorisations."""
+    iteration, plus the one for the tangent at the landing on the bound), the same family
+    (closed form) and the same orbit on the bound, more factorisations per orbit. (The step
+    sequences differ: the step control counts Jacobian assemblies, fewer with the chord.)"""
     prob = hopf_normal_form(0.0, OMEGA, -1.0)
     q = np.array([1.0, -1j]) / math.sqrt(2.0)
     hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": OMEGA, "q": q})
@@ -141,10 +135,16 @@ def test_full_newton_setting_gives_the_same_orbits():
     chord = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=st)
     full = continue_cycles(prob, hb, 0, (-1.0, 1.0), settings=st.replace(chord_newton=False))
     assert full.counters["lu_factorizations"] - full.counters["newton_iterations"] == 1
-    assert chord.counters["lu_factorizations"] < full.counters["lu_factorizations"]
-    assert len(chord) == len(full)
-    assert np.max(np.abs(chord.p[:, 0] - full.p[:, 0])) < 1e-9
-    assert np.max(np.abs(chord.nodes - full.nodes)) < 1e-8
+    lu_per_orbit = {b: b.counters["lu_factorizations"] / len(b) for b in (chord, full)}
+    assert lu_per_orbit[chord] < lu_per_orbit[full]
+    for br in (chord, full):
+        assert br.status is Status.REACHED_BOUND and br.p[-1, 0] == 1.0
+        for i in range(len(br)):
+            assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-7
+        assert np.allclose(br.period, 2 * math.pi / OMEGA, atol=1e-8)
+    # the orbit on the bound, whatever the steps that led there
+    assert abs(chord.period[-1] - full.period[-1]) < 1e-9
+    assert np.max(np.abs(chord.min_max(-1)[1] - full.min_max(-1)[1])) < 1e-9
 
 
 def test_chord_with_analytic_parameter_derivative():
