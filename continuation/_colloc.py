@@ -260,9 +260,24 @@ class Collocation:
         wg = self._gauss[1]
         # d/dX[node(j,l), n] of sum_jk h_j w_k L[k,l] X[...] dXref[j,k,n]
         contrib = np.einsum("j,k,kl,jkn->jln", self.h, wg, self.Lg, dXref)
+        # Sum over the intervals sharing a node (the end node of interval j is the first of
+        # j + 1): the same sums as np.add.at over node_index, without its slow loop.
+        m = self.ncol
         g = np.zeros((self.n_nodes, self.n))
-        np.add.at(g, self.node_index, contrib)
+        g[:-1].reshape(self.ntst, m, self.n)[...] = contrib[:, :m]
+        g[m::m] += contrib[:, m]
         return g.ravel()
+
+    @cached_property
+    def _derivative_blocks(self) -> np.ndarray:
+        """``D[k, l] / h_j delta(i, i2)`` as ``(ntst, ncol, n, ncol + 1, n)``: the part of the
+        collocation blocks that depends only on the mesh (read-only)."""
+        eye = np.eye(self.n)
+        D = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[
+            None, None, :, None, :
+        ]
+        D.setflags(write=False)
+        return D
 
     @property
     def _pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -293,22 +308,22 @@ class Collocation:
         if F is None:
             F = self.eval_f(Xc, lam, counter)
         Fp = self.eval_fp(Xc, lam, counter, F, exact=exact_fp)
-        eye = np.eye(n)
-        # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2]
-        blocks = (self.Dg[None, :, None, :, None] / self.h[:, None, None, None, None]) * eye[
-            None, None, :, None, :
-        ] - T * self.Lg[None, :, None, :, None] * Jx[:, :, :, None, :]
-        data = np.concatenate(
-            [
-                blocks.ravel(),
-                -F.ravel(),
-                -T * Fp.ravel(),
-                np.ones(n),
-                -np.ones(n),
-                self.phase_row(dXref),
-                np.asarray(border, dtype=float),
-            ]
-        )
+        # The entries in the natural order of _bordered_pattern, written into one buffer:
+        # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2], where the first
+        # term depends only on the mesh (cached) and -T L J is one broadcast product.
+        const = self._derivative_blocks
+        nb, ncoll = const.size, F.size
+        sizes = np.cumsum([nb, ncoll, ncoll, n, n, self.n_x, self.size])
+        data = np.empty(sizes[-1])
+        blocks = data[:nb].reshape(const.shape)
+        np.multiply((-T) * self.Lg[None, :, None, :, None], Jx[:, :, :, None, :], out=blocks)
+        blocks += const
+        np.negative(F.ravel(), out=data[sizes[0] : sizes[1]])
+        np.multiply(-T, Fp.ravel(), out=data[sizes[1] : sizes[2]])
+        data[sizes[2] : sizes[3]] = 1.0
+        data[sizes[3] : sizes[4]] = -1.0
+        data[sizes[4] : sizes[5]] = self.phase_row(dXref)
+        data[sizes[5] :] = border
         order, indices, indptr = self._pattern
         M = sp.csc_matrix((data[order], indices, indptr), shape=(self.size, self.size))
         return M, Jx
