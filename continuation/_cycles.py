@@ -54,8 +54,10 @@ logger = logging.getLogger(__name__)
 
 ProgressFn = Callable[[int, float], None]
 
-# Mesh adaptation every this many accepted steps (AUTO's IAD default).
+# Mesh adaptation every this many accepted steps (AUTO's IAD default); after adaptations that
+# had to be undone (see the continuation loop) up to this many.
 _ADAPT_EVERY = 3
+_ADAPT_EVERY_MAX = 48
 # A step is rejected when the tangent turns more than ~26 degrees (poor predictor, risk of
 # jumping to another branch), unless the step is already minimal.
 _MIN_TANGENT_COS = 0.9
@@ -739,7 +741,10 @@ def continue_cycles(
         has exactly this period). Without it, a period that keeps growing while the parameter
         stops moving is detected and stops the run with the same status.
     adapt_mesh : bool
-        Redistribute the mesh every 3 steps (equidistributing the error estimate).
+        Redistribute the mesh every 3 steps (equidistributing the error estimate). When the
+        corrector fails from the orbit moved to the new mesh, the adaptation is undone and
+        the step retried on the old mesh, and the next adaptation waits twice as many steps
+        (up to 48; back to 3 after one that works).
     progress : callable, optional
         ``progress(k, value)`` after each orbit ``k`` with the parameter value (the
         equilibrium continuation's convention).
@@ -852,6 +857,7 @@ def continue_cycles(
 
     # ---- the continuation loop --------------------------------------------------------------
     steps_since_adapt = 0
+    adapt_every = _ADAPT_EVERY
     after_reject = False
     while True:
         if len(points) >= st.max_steps:
@@ -884,6 +890,9 @@ def continue_cycles(
                 points[-1] = _Point(oc, ou, ov, prev.mu, prev.counts, prev.s)
                 counter["mesh_reverts"] += 1
                 steps_since_adapt = 0
+                # each failed adaptation doubles the wait for the next one (a failed
+                # correction costs up to newton_max_iter assemblies); one that works resets it
+                adapt_every = min(2 * adapt_every, _ADAPT_EVERY_MAX)
                 continue
             ds *= st.step_decrease
             if ds < st.ds_min:
@@ -959,8 +968,10 @@ def continue_cycles(
         after_reject = False
 
         # -- mesh adaptation for the next step
+        if prev.orig is not None:
+            adapt_every = _ADAPT_EVERY  # the step from an adapted mesh converged
         steps_since_adapt += 1
-        if adapt_mesh and steps_since_adapt >= _ADAPT_EVERY:
+        if adapt_mesh and steps_since_adapt >= adapt_every:
             steps_since_adapt = 0
             X, T, lam = col.split(u_new)
             new_col = col.on_mesh(col.adapted_mesh(X))
