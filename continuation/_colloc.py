@@ -23,6 +23,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ._problem import Problem
 
@@ -328,6 +329,28 @@ class Collocation:
         M = sp.csc_matrix((data[order], indices, indptr), shape=(self.size, self.size))
         return M, Jx
 
+    def factorize(self, M: sp.csc_matrix) -> SuperLU | ReorderedLU:
+        """Sparse LU of a matrix from :meth:`bordered_jacobian` (``.solve(b)`` like SuperLU's).
+
+        The fill-reducing column order (SuperLU's minimum degree on the structure of
+        ``M^T + M``, with its elimination-tree postorder) depends only on the sparsity
+        pattern, which is fixed by ``(ntst, ncol, n)``. It is computed with the first matrix
+        of a pattern and reused: later matrices are factorised with their columns in that
+        order and no ordering step (about a third of SuperLU's time for the 2894 unknowns of
+        60 x 4 points in 12 states). Partial pivoting is SuperLU's default in both cases, so
+        the factors, and the solutions, are the same as those of a fresh
+        ``splu(M, permc_spec="MMD_AT_PLUS_A")``.
+        """
+        key = (self.ntst, self.ncol, self.n)
+        reorder = _COLUMN_ORDERS.get(key)
+        if reorder is None:
+            lu = spla.splu(M, permc_spec="MMD_AT_PLUS_A")
+            _remember_order(key, np.asarray(lu.perm_c), M)
+            return lu
+        q, gather, indices, indptr = reorder
+        Mq = sp.csc_matrix((M.data[gather], indices, indptr), shape=M.shape)
+        return ReorderedLU(spla.splu(Mq, permc_spec="NATURAL"), q)
+
     # -- interpolation -------------------------------------------------------------------------
     def evaluate(self, X: np.ndarray, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
         """The piecewise polynomial (or its ``tau``-derivative) at ``tau`` in ``[0, 1]``."""
@@ -381,6 +404,48 @@ class Collocation:
         if np.any(np.diff(new) <= 0.0):
             return self.mesh.copy()
         return new
+
+
+SuperLU = spla.SuperLU
+
+
+class ReorderedLU:
+    """SuperLU factors of ``M[:, q]``; :meth:`solve` returns the solution of ``M x = b``."""
+
+    def __init__(self, lu: SuperLU, q: np.ndarray) -> None:
+        self._lu = lu
+        self._q = q
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._lu.shape
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``x`` with ``M x = b`` (``b`` of shape ``(size,)`` or ``(size, k)``)."""
+        y = self._lu.solve(b)
+        x = np.empty_like(y)
+        x[self._q] = y  # M[:, q] y = b  ->  x[q] = y
+        return x
+
+
+# Column orders of the bordered matrices by pattern (ntst, ncol, n): the inverse of SuperLU's
+# perm_c, and the gather index, row indices and column pointers of M[:, q] in CSC.
+_COLUMN_ORDERS: dict[tuple[int, int, int], tuple[np.ndarray, ...]] = {}
+
+
+def _remember_order(key: tuple[int, int, int], perm_c: np.ndarray, M: sp.csc_matrix) -> None:
+    q = np.empty_like(perm_c)
+    q[perm_c] = np.arange(perm_c.size)  # column j of SuperLU's permuted matrix is M[:, q[j]]
+    starts, ends = M.indptr[q], M.indptr[q + 1]
+    lengths = ends - starts
+    indptr = np.concatenate([[0], np.cumsum(lengths)]).astype(M.indptr.dtype)
+    gather = np.repeat(starts - indptr[:-1], lengths) + np.arange(indptr[-1])
+    entry = (q, gather, M.indices[gather].copy(), indptr)
+    for a in entry:
+        a.setflags(write=False)
+    if len(_COLUMN_ORDERS) >= 8:
+        _COLUMN_ORDERS.pop(next(iter(_COLUMN_ORDERS)))
+    _COLUMN_ORDERS[key] = entry
 
 
 @lru_cache(maxsize=8)
