@@ -40,8 +40,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ._colloc import Collocation, lagrange_values
 from ._colloc_floquet import count_unstable, floquet_multipliers, trivial_index
@@ -463,7 +461,7 @@ class _Solver:
 
     def _assemble(self, col: Collocation, u, dXref, row, F, exact=True) -> tuple[Any, Any]:
         M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, F, exact_fp=exact)
-        lu = _factorize(M)
+        lu = col.factorize(M)
         self.counter["lu_factorizations"] += 1
         return lu, Jx
 
@@ -612,18 +610,6 @@ def _next_step(ds: float, assemblies: int, cos: float, st: Settings, after_rejec
         factor = min(factor, 1.0)
     factor = min(max(factor, st.step_decrease), st.step_increase)
     return min(max(ds * factor, st.ds_min), st.ds_max)
-
-
-def _factorize(M: sp.csc_matrix) -> Any:
-    """SuperLU of the bordered collocation matrix.
-
-    The minimum-degree ordering on the structure of ``M^T + M`` suits the block-banded
-    collocation matrix with its dense border rows and columns: on a synthetic stiff 12-state
-    system with 40 x 4 points (1934 unknowns) it gave 8x less fill and a 3x faster
-    factorisation than the default COLAMD (16 vs 54 ms); on the UAV's 12-state model both take
-    about 7 ms. Partial pivoting is kept (``diag_pivot_thresh`` left at its default).
-    """
-    return spla.splu(M, permc_spec="MMD_AT_PLUS_A")
 
 
 def _tangent(lu: Any, col: Collocation, v_ref: np.ndarray) -> np.ndarray:
@@ -1085,7 +1071,7 @@ def _land(solver, prev: _Point, new: _Point, end, multipliers, counts_of) -> _Po
     u = res[0]
     # tangent oriented like the previous one: solve with the arclength row instead
     M, Jx = col.bordered_jacobian(u, _dXref(col, prev.u), col.weights * prev.v, solver.counter)
-    v = _tangent(_factorize(M), col, prev.v)
+    v = _tangent(col.factorize(M), col, prev.v)
     solver.counter["lu_factorizations"] += 1
     mu = multipliers(col, u, Jx)
     s = prev.s + float(np.sum(col.weights * prev.v * (u - prev.u)))
