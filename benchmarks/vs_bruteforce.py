@@ -52,7 +52,8 @@ issue 7; the agreement over outcomes is printed as well.
     fastest of the simulator's stiff integrators here, 1.3-3× less CPU than Radau with the same
     ends on the cells compared), each until it settles
     (steady or periodic over ``--window`` s, ``stop_when_settled``) or ``--t-end``, in a process
-    pool over ``--jobs`` cores. A run is integrated in pieces of 100 s, each continued from the
+    pool over ``--jobs`` cores. A run is integrated in pieces of 100 s (at least the window
+    + 40 s; a shorter remainder joins the piece before), each continued from the
     end of the one before, and ends after a piece in which |β| passed 90° (``ground-loop``: the
     aircraft spun; like a lift-off, which the simulator ends after 0.5 s, the motion has left the
     taxiing regime; the E2 ground loops at θ_l ≈ 0.33-0.4 rad repeat for 3000 s without
@@ -61,8 +62,12 @@ issue 7; the agreement over outcomes is printed as well.
     brake hard, dip below 0.5 m/s for a moment and be accelerated again by the thrust onto a
     slow branch (spec set: θ_l = 0.77 rad from 37 m/s dips to 0.08 m/s and settles on L4).
     A steady end is attributed to the stable equilibrium of the diagram at θ_l within
-    2 % + 0.2 m/s of its speed (else ``steady-other``), a periodic end whose mean speed lies in a
-    stable cycle's band to that cycle (else ``periodic-other``); a run that did not settle by
+    2 % + 0.2 m/s of its speed (else ``steady-other``), a periodic end whose cycle spins
+    (|β| > 90° on its last period: a repeating ground loop) is ``ground-loop``, any other
+    periodic end whose mean speed lies in a stable cycle's band to that cycle (else
+    ``periodic-other``). Periodic ends are recognised over a 150 s window (5.6 periods of the
+    slowest, 27 s cycles) sampled every 0.02 s (the cycles' sharp speed minima need it for the
+    periodic test's 1e-3 tolerance on the extremes); a run that did not settle by
     ``--t-end`` is attributed to a stable equilibrium when its whole last window lies within the
     same band of it (a slow speed mode, not settled to the classifier's 1e-5 tolerance), else it
     is ``transient``; a run ended
@@ -159,6 +164,8 @@ class Curve:
     n_unstable: np.ndarray
     label: tuple[str, ...]
     P_min: np.ndarray
+    X: np.ndarray | None = None
+    """The branch's states (k, 12), when known (for :func:`_on_curves`)."""
 
 
 @dataclass(frozen=True)
@@ -186,6 +193,19 @@ class CycleBand:
     theta: np.ndarray
     V_lo: np.ndarray
     V_hi: np.ndarray
+    period: np.ndarray | None = None
+    """Periods of the orbits [s] (for comparing the runs' cycles; not used by the rule)."""
+
+    def orbit_at(self, theta: float) -> list[tuple[float, float, float]]:
+        """(V_lo, V_hi, period) of the stable orbits passing θ_l = ``theta`` (interpolated)."""
+        if self.period is None:
+            return []
+        out = []
+        for i, a in _crossings(self.theta, theta):
+            vals = [arr[i] + a * (arr[i + 1] - arr[i]) for arr in (self.V_lo, self.V_hi,
+                                                                    self.period)]  # fmt: skip
+            out.append((float(vals[0]), float(vals[1]), float(vals[2])))
+        return out
 
     def at(self, theta: float) -> list[tuple[float, float]]:
         """Speed bands (lo, hi) where the stable orbits pass θ_l = ``theta`` (interpolated)."""
@@ -249,9 +269,9 @@ class Diagram:
         return labs + [b.label for b in self.cycles]
 
 
-def _curve(theta, V, counts, special_idx, labels_prefix, P_min, segments=None) -> Curve:
+def _curve(theta, V, counts, special_idx, labels_prefix, P_min, segments=None, X=None) -> Curve:
     """A :class:`Curve` from branch arrays; segments between the special points' indices (the
-    study's segments when given: (start, stop, label, n_unstable))."""
+    study's segments when given: (start, stop, label, n_unstable)); ``X`` the states."""
     k = theta.size
     if segments is None:
         cuts = sorted({i + 1 for i in special_idx if 0 < i + 1 < k})
@@ -268,7 +288,7 @@ def _curve(theta, V, counts, special_idx, labels_prefix, P_min, segments=None) -
     for a, b, name, n in segments:
         nu[a:b] = n
         lab[a:b] = [name] * (b - a)
-    return Curve(theta, V, nu, tuple(lab), P_min)
+    return Curve(theta, V, nu, tuple(lab), P_min, None if X is None else np.asarray(X))
 
 
 def _min_load(model: GroundModel, X: np.ndarray) -> np.ndarray:
@@ -280,11 +300,27 @@ def _min_load(model: GroundModel, X: np.ndarray) -> np.ndarray:
     return np.minimum(np.minimum(o["P_n"], o["P_ml"]), o["P_mr"])
 
 
-def _on_curves(theta: float, V: float, curves: Sequence[Curve]) -> bool:
-    """True when (θ, V) lies on one of the curves (speed within 1e-4 relative)."""
+def _on_curves(model: GroundModel, theta: float, V: float, curves: Sequence[Curve]) -> bool:
+    """True when the equilibrium of speed ``V`` [m/s] at θ_l lies on one of the curves.
+
+    Between two branch points the speed is interpolated linearly, which on the map's coarse
+    branch (points up to 0.5 m/s apart) is off by more than the equilibria's own accuracy. So a
+    crossing within 5 % of ``V`` is made exact first: Newton at θ_l from the linearly
+    interpolated branch state, and the equilibrium counts as on the branch when the speeds
+    agree to 1e-6 relative. Curves without states are compared on the interpolated speed to
+    1e-4 relative.
+    """
     for c in curves:
         for i, a in _crossings(c.theta, theta):
-            if abs(c.V[i] + a * (c.V[i + 1] - c.V[i]) - V) <= 1e-4 * max(V, 1.0):
+            V_c = c.V[i] + a * (c.V[i + 1] - c.V[i])
+            if c.X is None:
+                if abs(V_c - V) <= 1e-4 * max(V, 1.0):
+                    return True
+                continue
+            if abs(V_c - V) > 0.05 * max(V, 1.0):
+                continue
+            eq = model.equilibrium(c.X[i] + a * (c.X[i + 1] - c.X[i]), steer_angle=float(theta))
+            if eq.converged and abs(math.hypot(eq.x[0], eq.x[1]) - V) <= 1e-6 * max(V, 1.0):
                 return True
     return False
 
@@ -339,7 +375,7 @@ def continuation_diagram(
     model = GroundModel(p)
     segs = [(s.start, s.stop, s.label, s.n_unstable) for s in study.segments]
     main = _curve(np.asarray(study.theta), np.asarray(study.V), np.asarray(study.n_unstable),
-                  [], "L", _min_load(model, np.asarray(study.x)), segs)  # fmt: skip
+                  [], "L", _min_load(model, np.asarray(study.x)), segs, X=study.x)  # fmt: skip
     curves = [main]
     for s in study.segments:
         P = main.P_min[s.start : s.stop]
@@ -352,7 +388,8 @@ def continuation_diagram(
         runs = _runs(np.asarray(fam.stable, dtype=bool))
         for k, sel in enumerate(runs):
             tag = f"cycle {fam.hopf_label}" + ("" if len(runs) == 1 else f".{k + 1}")
-            bands.append(CycleBand(tag, fam.theta[sel], fam.V_min[sel], fam.V_max[sel]))
+            bands.append(CycleBand(tag, fam.theta[sel], fam.V_min[sel], fam.V_max[sel],
+                                   fam.period[sel]))  # fmt: skip
             desc.append(f"stable orbits {tag}: theta {fam.theta[sel].min():.6g}.."
                         f"{fam.theta[sel].max():.6g} rad, V {fam.V_min[sel].min():.4g}.."
                         f"{fam.V_max[sel].max():.4g} m/s")  # fmt: skip
@@ -368,7 +405,7 @@ def continuation_diagram(
             if not eq.converged:
                 continue
             V_eq = float(math.hypot(eq.x[0], eq.x[1]))
-            if V_eq < study.V_floor or _on_curves(float(th), V_eq, curves):
+            if V_eq < study.V_floor or _on_curves(model, float(th), V_eq, curves):
                 continue
             prob = Problem(vf.f, eq.x, np.array([float(th)]), jac=vf.jac, dfdp=vf.dfdp,
                            names=vf.names)  # fmt: skip
@@ -382,7 +419,8 @@ def continuation_diagram(
             sp_idx = [sp.index for sp in br.special_points if sp.kind in ("LP", "HB")]
             # points below the floor get θ = NaN: no crossing is found through them
             thb = np.where(Vb >= study.V_floor, np.asarray(br.param_values, dtype=float), np.nan)
-            c = _curve(thb, Vb, np.asarray(br.n_unstable), sp_idx, tag, _min_load(model, X))
+            c = _curve(thb, Vb, np.asarray(br.n_unstable), sp_idx, tag, _min_load(model, X),
+                       X=X)  # fmt: skip
             curves.append(c)
             sps = ", ".join(f"{sp.kind} at theta {sp.p[0]:.6g}" for sp in br.special_points
                             if sp.kind in ("LP", "HB"))  # fmt: skip
@@ -574,7 +612,9 @@ def run_cell(job: tuple[Any, ...]) -> dict[str, Any]:
         out.update(kind=str(oc.kind), V_mean=float(oc.mean.get("V", math.nan)),
                    V_spread=float(oc.spread.get("V", math.nan)), message=oc.message,
                    period=float(oc.period), V_lo=float(oc.minimum.get("V", math.nan)),
-                   V_hi=float(oc.maximum.get("V", math.nan)))  # fmt: skip
+                   V_hi=float(oc.maximum.get("V", math.nan)),
+                   beta_lo=float(oc.minimum.get("beta", math.nan)),
+                   beta_hi=float(oc.maximum.get("beta", math.nan)))  # fmt: skip
     else:
         out.update(kind="failed", V_mean=math.nan, message=ts.message)
     out["wall_time"] = time.perf_counter() - t0
@@ -594,6 +634,12 @@ def brute_outcome(diagram: Diagram, run: dict[str, Any]) -> str:
         near = [n for n in near if n[0] <= 0.02 * V + 0.2]
         return min(near)[1] if near else "steady-other"
     if run["kind"] == "periodic":
+        # a cycle that itself spins (|β| > 90° on its last period) is a repeating ground loop
+        # (spin, near rest, accelerate again: F4 at θ_l = 0.131 rad, period 42 s), not a
+        # taxiing attractor; a transient spin before a taxiing cycle does not count
+        beta_cycle = max(abs(run.get("beta_lo", 0.0)), abs(run.get("beta_hi", 0.0)))
+        if beta_cycle > GROUND_LOOP_BETA:
+            return "ground-loop"
         V = run["V_mean"]
         for b in diagram.cycles:
             if any(lo - 0.2 <= V <= hi + 0.2 for lo, hi in b.at(theta)):
@@ -867,6 +913,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"same final attractor, other outcome ({sum(pairs.values())} cells): "
           + (", ".join(f"map {a} / run {b}: {n}" for (a, b), n in sorted(pairs.items()))
              or "none"))  # fmt: skip
+    # cells both maps put on a cycle: the run's cycle against the continuation's orbit there
+    cyc = []
+    for c in done:
+        r = runs[c]
+        if not (fa[c] and r.get("kind") == "periodic" and "period" in r):
+            continue
+        for b in diagram.cycles:
+            if b.label == brute[c]:
+                for lo, hi, T in b.orbit_at(r["theta"]):
+                    cyc.append((abs(r["period"] - T) / T, abs(r["V_lo"] - lo), abs(r["V_hi"] - hi)))
+    if cyc:
+        e = np.array(cyc)
+        print(f"cycle cells ({len(cyc)}): run against the continuation's orbit at its theta: "
+              f"period within {100 * e[:, 0].max():.2g} %, speed minimum within "
+              f"{e[:, 1].max():.2g} m/s, maximum within {e[:, 2].max():.2g} m/s")  # fmt: skip
     conf = Counter((final_attractor(cont[c]), final_attractor(brute[c])) for c in done)
     print("final attractors, map / run: "
           + ", ".join(f"{a} / {b}: {n}" for (a, b), n in sorted(conf.items())))  # fmt: skip
@@ -883,6 +944,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "model_source": src,
         "agreement_final_attractor_pct": pct, "agreement_outcome_pct": pct_out,
         "final_attractors_map_run": [[a, b, n] for (a, b), n in sorted(conf.items())],
+        "cycle_cells_max_error": ({"period_rel": float(np.max([c[0] for c in cyc])),
+                                   "V_min_m_s": float(np.max([c[1] for c in cyc])),
+                                   "V_max_m_s": float(np.max([c[2] for c in cyc]))}
+                                  if cyc else None),
         "disagreements": [{"theta": float(thetas[i]), "V_init": float(V_inits[j]),
                            "map": cont[i, j], "reason": cont_r[i, j][1], "run": brute[i, j],
                            "status": runs[i, j]["status"], "kind": runs[i, j]["kind"],
