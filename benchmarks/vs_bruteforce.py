@@ -123,7 +123,12 @@ from reduced_model import (
     straight_run_initial_state,
 )
 from reduced_model.simulate import simulate
-from validation.study import DEFAULT_BRANCH_SETTINGS, DEFAULT_CYCLE_SETTINGS, steering_study
+from validation.study import (
+    DEFAULT_BRANCH_SETTINGS,
+    DEFAULT_CYCLE_NTST,
+    DEFAULT_CYCLE_SETTINGS,
+    steering_study,
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 """Where the cached runs and summaries go."""
@@ -336,13 +341,19 @@ the LP/HB points only. On F4 the five LP/HB points agree with the study's ds_max
 interpolates the speed linearly (points at most ~0.5 m/s of speed apart)."""
 
 
+MAP_CYCLE_ORBITS = 300
+"""Orbit cap of the map's cycle families: the whole family, to where the study's period bound
+(3 Hopf periods) ends it (F4: HB1 at θ_l 0.578 rad to 0.361 rad, T = 25.7 s, ~110-140 orbits
+with the study's step control); the study itself stops at 110."""
+
+
 def continuation_diagram(
     params: AircraftParameters,
     V0: float,
     seed_thetas: Sequence[float],
     seed_speeds: Sequence[float],
-    cycle_orbits: int = DEFAULT_CYCLE_SETTINGS.max_steps,
-    ntst: int = 20,
+    cycle_orbits: int = MAP_CYCLE_ORBITS,
+    ntst: int = DEFAULT_CYCLE_NTST,
 ) -> Diagram:
     """The diagram the map needs, computed from scratch.
 
@@ -356,11 +367,10 @@ def continuation_diagram(
         Extra starts: Newton from the straight-run trim at each speed [m/s] with the nose wheel
         at each angle [rad].
     cycle_orbits : int
-        Maximum number of orbits of each cycle family (the study's ``max_steps``).
+        Maximum number of orbits of each cycle family (default :data:`MAP_CYCLE_ORBITS`).
     ntst : int
-        Collocation mesh intervals of the cycles (the study's default is 40; the map needs only
-        the θ range and speed band of the stable orbits, and with 20 intervals these agree with
-        40 to 1e-10 rad and 1e-8 m/s on E2 at half the cost).
+        Collocation mesh intervals of the cycles (default: the study's
+        :data:`~validation.study.DEFAULT_CYCLE_NTST`; fewer fail on F4's relaxation orbits).
     """
     t0 = time.perf_counter()
     study = steering_study(
@@ -514,8 +524,8 @@ def continuation_map(
     V0: float,
     thetas: np.ndarray,
     V_inits: np.ndarray,
-    cycle_orbits: int = DEFAULT_CYCLE_SETTINGS.max_steps,
-    ntst: int = 20,
+    cycle_orbits: int = MAP_CYCLE_ORBITS,
+    ntst: int = DEFAULT_CYCLE_NTST,
 ) -> tuple[Diagram, dict[tuple[int, int], tuple[str, str]], int]:
     """The diagram and the predicted (outcome, reason) of every cell; also the number of
     right-hand-side evaluations the rule needed."""
@@ -768,9 +778,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--t-step", type=float, default=1.0, help="time of the steering step [s]")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                     help="processes of the brute-force pool")  # fmt: skip
-    ap.add_argument("--orbits", type=int, default=DEFAULT_CYCLE_SETTINGS.max_steps,
+    ap.add_argument("--orbits", type=int, default=MAP_CYCLE_ORBITS,
                     help="maximum orbits per cycle family")  # fmt: skip
-    ap.add_argument("--ntst", type=int, default=20, help="mesh intervals of the cycles")
+    ap.add_argument("--ntst", type=int, default=DEFAULT_CYCLE_NTST,
+                    help="mesh intervals of the cycles")  # fmt: skip
     ap.add_argument(
         "--reuse",
         action="store_true",

@@ -45,10 +45,11 @@ def test_vs_bruteforce_tiny_grid_map_agrees_with_runs_on_decided_cells(
     vs = _load("vs_bruteforce")
     summary = tmp_path / "summary.json"
     # small steering angles and initial speeds near V0: the fast branch L1 of any calibration
-    # (its folds lie at larger angles), reached in a few hundred seconds of simulated time
+    # (its folds lie at larger angles), reached in a few hundred seconds of simulated time; no
+    # cycle family is needed there (3 orbits keep the run short)
     args = ["--grid", "4x3", "--theta-min", "0.001", "--theta-max", "0.003", "--v-min", "73",
             "--v-max", "81", "--t-end", "1000", "--jobs", "2", "--cache-dir", str(tmp_path),
-            "--summary", str(summary)]  # fmt: skip
+            "--summary", str(summary), "--orbits", "3"]  # fmt: skip
     assert vs.main(args) == 0
     out = capsys.readouterr().out.strip().splitlines()
     assert "4 steering angles x 3 initial speeds = 12 cells" in out[0]
