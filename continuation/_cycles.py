@@ -52,10 +52,8 @@ logger = logging.getLogger(__name__)
 
 ProgressFn = Callable[[int, float], None]
 
-# Mesh adaptation every this many accepted steps (AUTO's IAD default); after adaptations that
-# had to be undone (see the continuation loop) up to this many.
+# Mesh adaptation every this many accepted steps (AUTO's IAD default).
 _ADAPT_EVERY = 3
-_ADAPT_EVERY_MAX = 48
 # A step is rejected when the tangent turns more than ~26 degrees (poor predictor, risk of
 # jumping to another branch), unless the step is already minimal.
 _MIN_TANGENT_COS = 0.9
@@ -718,7 +716,13 @@ def continue_cycles(
     settings : Settings, optional
         Step control (``ds`` is the first step, also the L2 amplitude of the first orbit
         about the equilibrium), Newton and location tolerances. ``detect_folds`` switches
-        LPC detection, ``compute_eigenvalues`` the multipliers (and PD/NS detection).
+        LPC detection, ``compute_eigenvalues`` the multipliers (and PD/NS detection). After
+        each orbit the step is multiplied by ``min(N_nom / N, alpha_nom / alpha)``, clipped to
+        ``[step_decrease, step_increase]`` and to ``[ds_min, ds_max]``: ``N`` the Jacobian
+        assemblies its correction took, ``N_nom = max(2, newton_max_iter / 2)``, ``alpha``
+        the turn of the tangent and ``alpha_nom`` half the angle at which a step is rejected
+        (no growth on the step after a rejection; a rejected step is multiplied by
+        ``step_decrease``). See :func:`_next_step`.
     direction : {+1, -1}
         Sign of the initial displacement along ``Re q``. Both follow the same (unique) family
         away from the Hopf point; they differ by half a period in phase.
@@ -729,8 +733,7 @@ def continue_cycles(
     adapt_mesh : bool
         Redistribute the mesh every 3 steps (equidistributing the error estimate). When the
         corrector fails from the orbit moved to the new mesh, the adaptation is undone and
-        the step retried on the old mesh, and the next adaptation waits twice as many steps
-        (up to 48; back to 3 after one that works).
+        the step retried on the old mesh (counted in ``counters["mesh_reverts"]``).
     progress : callable, optional
         ``progress(k, value)`` after each orbit ``k`` with the parameter value (the
         equilibrium continuation's convention).
@@ -843,7 +846,6 @@ def continue_cycles(
 
     # ---- the continuation loop --------------------------------------------------------------
     steps_since_adapt = 0
-    adapt_every = _ADAPT_EVERY
     after_reject = False
     while True:
         if len(points) >= st.max_steps:
@@ -875,10 +877,12 @@ def continue_cycles(
                 oc, ou, ov = prev.orig
                 points[-1] = _Point(oc, ou, ov, prev.mu, prev.counts, prev.s)
                 counter["mesh_reverts"] += 1
+                # the next adaptation comes _ADAPT_EVERY steps later as usual: waiting longer
+                # after failed ones (doubling the wait) saved 10 % of the work on the UAV's
+                # family with 60 intervals, but left the mesh behind the orbits where they
+                # need it most (theta < 0.345: spurious folds with 80 and 120 intervals,
+                # which pass there with regular adaptations)
                 steps_since_adapt = 0
-                # each failed adaptation doubles the wait for the next one (a failed
-                # correction costs up to newton_max_iter assemblies); one that works resets it
-                adapt_every = min(2 * adapt_every, _ADAPT_EVERY_MAX)
                 continue
             ds *= st.step_decrease
             if ds < st.ds_min:
@@ -954,10 +958,8 @@ def continue_cycles(
         after_reject = False
 
         # -- mesh adaptation for the next step
-        if prev.orig is not None:
-            adapt_every = _ADAPT_EVERY  # the step from an adapted mesh converged
         steps_since_adapt += 1
-        if adapt_mesh and steps_since_adapt >= adapt_every:
+        if adapt_mesh and steps_since_adapt >= _ADAPT_EVERY:
             steps_since_adapt = 0
             X, T, lam = col.split(u_new)
             new_col = col.on_mesh(col.adapted_mesh(X))

@@ -25,6 +25,7 @@ import pytest
 from benchmark_problems import hopf_normal_form
 
 from continuation import Problem, Settings, SpecialPoint, Status, continue_cycles
+from continuation._colloc import Collocation
 from continuation._cycles import _MIN_TANGENT_COS, _next_step
 
 W, A, EPS = 1.0, 1.0, 2e-3
@@ -170,3 +171,37 @@ def test_hopf_normal_form_steps_grow_to_ds_max() -> None:
     assert np.allclose(ds[k:], st.ds_max)
     for i in range(len(br)):
         assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-6
+
+
+def test_failed_correction_after_mesh_adaptation_retries_on_the_old_mesh(monkeypatch) -> None:
+    """An orbit moved to an adapted mesh from which the corrector fails (here: its transfer
+    corrupted to NaN, standing for an interpolant outside Newton's region, as on the stiff
+    UAV orbits) is put back on its old mesh and the step retried there: the family is the
+    closed form all the way, every adaptation is undone, and the next one comes the usual 3
+    accepted steps later."""
+    calls = {"n": 0}
+    transfer = Collocation.transfer
+
+    def corrupt_orbit(self, X, other):
+        calls["n"] += 1
+        out = transfer(self, X, other)
+        # the orbit is transferred first, then the tangent (see continue_cycles)
+        return np.full_like(out, np.nan) if calls["n"] % 2 == 1 else out
+
+    monkeypatch.setattr(Collocation, "transfer", corrupt_orbit)
+    prob = hopf_normal_form(0.0, 1.0, -1.0)
+    q = np.array([1.0, -1j]) / math.sqrt(2.0)
+    hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": 1.0, "q": q})
+    st = Settings(ds=0.01, ds_max=0.05)
+    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), ntst=20, settings=st)
+    c = br.counters
+    assert br.status is Status.REACHED_BOUND, br.message
+    assert c["mesh_adaptations"] >= 3
+    assert c["mesh_reverts"] == c["mesh_adaptations"] == c["rejected_steps"]
+    # an adaptation after every 3 accepted steps (orbit 0 is the start, the last orbit the
+    # landing on the bound)
+    assert c["mesh_adaptations"] == (len(br) - 2) // 3
+    assert np.all(np.isfinite(br.nodes))
+    for i in range(len(br)):
+        assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-6
+    assert np.allclose(br.period, 2 * math.pi, atol=1e-8)
