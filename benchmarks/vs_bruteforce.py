@@ -243,6 +243,22 @@ def _runs(flags: np.ndarray) -> list[np.ndarray]:
     return np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
 
 
+def _stable_runs(n_unstable: np.ndarray) -> list[np.ndarray]:
+    """Index runs of stable orbits of a family (``n_unstable`` per orbit, -1 = untrusted).
+
+    Orbits whose multipliers were not trusted (-1) between two stable ones are bridged, as in
+    the study's figures: the stability of a family changes only at a bifurcation of the
+    orbits, and an untrusted orbit says nothing. A run starts and ends at a trusted stable
+    orbit and never contains a trusted unstable one.
+    """
+    runs = []
+    for sel in _runs(n_unstable <= 0):
+        stable = sel[n_unstable[sel] == 0]
+        if stable.size:
+            runs.append(np.arange(stable[0], stable[-1] + 1))
+    return runs
+
+
 @dataclass(frozen=True)
 class Diagram:
     """The continuation side: equilibrium branches, stable cycle bands, description, cost."""
@@ -395,7 +411,7 @@ def continuation_diagram(
                     f"{P.min():.4g} N")  # fmt: skip
     bands = []
     for fam in study.cycles:
-        runs = _runs(np.asarray(fam.stable, dtype=bool))
+        runs = _stable_runs(np.asarray(fam.n_unstable, dtype=int))
         for k, sel in enumerate(runs):
             tag = f"cycle {fam.hopf_label}" + ("" if len(runs) == 1 else f".{k + 1}")
             bands.append(CycleBand(tag, fam.theta[sel], fam.V_min[sel], fam.V_max[sel],

@@ -247,3 +247,11 @@ def test_vs_bruteforce_runner_recognises_a_relaxation_cycle() -> None:
     assert run["period"] == pytest.approx(T_ref, abs=0.05)
     assert run["V_hi"] == pytest.approx(float(V[one].max()), abs=2e-3)
     assert run["V_lo"] == pytest.approx(float(V[one].min()), abs=2e-3)
+
+
+def test_vs_bruteforce_stable_runs_bridge_only_untrusted_orbits() -> None:
+    """Untrusted orbits (-1) between stable ones are bridged; a trusted unstable one splits."""
+    vs = _load("vs_bruteforce")
+    n_u = vs.np.array([-1, 0, 0, -1, -1, 0, 1, 0, -1, 2, -1, 0, -1])
+    runs = [r.tolist() for r in vs._stable_runs(n_u)]
+    assert runs == [[1, 2, 3, 4, 5], [7], [11]]
