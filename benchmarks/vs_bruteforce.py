@@ -1,6 +1,6 @@
 """The stability map at V0 = 77 m/s from the continuation diagram versus brute-force time runs.
 
-Run: ``.venv/bin/python benchmarks/vs_bruteforce.py [--params FILE] [--grid 40x20] [--jobs 2]
+Run: ``.venv/bin/python benchmarks/vs_bruteforce.py [--params FILE] [--grid 40x39] [--jobs 2]
 [--reuse] [--summary FILE]``
 
 Both maps cover the same grid of cells (θ_l, V_init): a straight run on the trim at ``V_init``
@@ -83,8 +83,14 @@ complete cache, else the checkpoint, instead of running (for work on the rule); 
 says so and prints the recorded wall time instead of a speed-up line. Without ``--reuse`` every
 run is fresh (and the cache is rewritten).
 
+Grid: by default 40 steering angles (geometric in [0.001, 1.5] rad) x 39 initial speeds
+(uniform in [5, 85] m/s, 2.1 m/s apart), which contains the issue's minimum 40 x 20 grid as
+every other speed; the agreement on that sub-grid is printed too. The map's cost is fixed,
+the brute force's grows with the cells.
+
 Printed: both wall times with the load, their ratio, both maps as character grids, the
-disagreements with the run's end; last line ``speed-up: X, agreement: Y %``.
+disagreements with the run's end, how the runs' cycles compare with the continuation's orbits
+(period, speed extremes); last line ``speed-up: X, agreement: Y %``.
 """
 
 from __future__ import annotations
@@ -123,12 +129,7 @@ from reduced_model import (
     straight_run_initial_state,
 )
 from reduced_model.simulate import simulate
-from validation.study import (
-    DEFAULT_BRANCH_SETTINGS,
-    DEFAULT_CYCLE_NTST,
-    DEFAULT_CYCLE_SETTINGS,
-    steering_study,
-)
+from validation.study import DEFAULT_BRANCH_SETTINGS, DEFAULT_CYCLE_SETTINGS, steering_study
 
 RESULTS = Path(__file__).resolve().parent / "results"
 """Where the cached runs and summaries go."""
@@ -357,6 +358,20 @@ the LP/HB points only. On F4 the five LP/HB points agree with the study's ds_max
 interpolates the speed linearly (points at most ~0.5 m/s of speed apart)."""
 
 
+DEFAULT_GRID = (40, 39)
+"""Default grid: 40 steering angles x 39 initial speeds (2.1 m/s apart). It contains the
+issue's minimum grid 40 x 20 (every other speed), whose agreement is printed as well. The
+continuation map's cost does not depend on the grid, the brute force's grows with its cells:
+on 40 x 20 the brute force of F4 takes only ~60 times the map (see docs/performance.md)."""
+
+MAP_CYCLE_NTST = 40
+"""Mesh intervals of the map's cycle families. With the engine's current step control 40
+intervals pass F4's relaxation orbits (they failed at θ 0.5385 before) and cost ~0.65 of 60
+per family (152 orbits in 11.6 s against 142 in 17.4 s, quiet machine); the stable band at the
+grid columns agrees with 60 intervals to 4e-4 m/s in speed and 1e-3 s in period (θ 0.4869:
+V 2.2611-6.9603 against 2.2615-6.9603 m/s; θ 0.4037: 1.0625-7.7318 against 1.0566-7.7319 with
+120 intervals). The map needs the band to ~0.05 m/s."""
+
 MAP_CYCLE_ORBITS = 300
 """Orbit cap of the map's cycle families: the whole family, to where the study's period bound
 (3 Hopf periods) ends it (F4: HB1 at θ_l 0.578 rad to 0.361 rad, T = 25.7 s, ~110-140 orbits
@@ -369,7 +384,7 @@ def continuation_diagram(
     seed_thetas: Sequence[float],
     seed_speeds: Sequence[float],
     cycle_orbits: int = MAP_CYCLE_ORBITS,
-    ntst: int = DEFAULT_CYCLE_NTST,
+    ntst: int = MAP_CYCLE_NTST,
 ) -> Diagram:
     """The diagram the map needs, computed from scratch.
 
@@ -385,8 +400,8 @@ def continuation_diagram(
     cycle_orbits : int
         Maximum number of orbits of each cycle family (default :data:`MAP_CYCLE_ORBITS`).
     ntst : int
-        Collocation mesh intervals of the cycles (default: the study's
-        :data:`~validation.study.DEFAULT_CYCLE_NTST`; fewer fail on F4's relaxation orbits).
+        Collocation mesh intervals of the cycles (default :data:`MAP_CYCLE_NTST`; the study
+        uses :data:`~validation.study.DEFAULT_CYCLE_NTST`).
     """
     t0 = time.perf_counter()
     study = steering_study(
@@ -541,7 +556,7 @@ def continuation_map(
     thetas: np.ndarray,
     V_inits: np.ndarray,
     cycle_orbits: int = MAP_CYCLE_ORBITS,
-    ntst: int = DEFAULT_CYCLE_NTST,
+    ntst: int = MAP_CYCLE_NTST,
 ) -> tuple[Diagram, dict[tuple[int, int], tuple[str, str]], int]:
     """The diagram and the predicted (outcome, reason) of every cell; also the number of
     right-hand-side evaluations the rule needed."""
@@ -774,8 +789,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--params", default=None,
                     help="parameter TOML file (default: the shipped default set)")  # fmt: skip
     ap.add_argument("--v0", type=float, default=77.0, help="thrust-trim speed V0 [m/s]")
-    ap.add_argument("--grid", type=_parse_grid, default=(40, 20),
-                    help="N_THETAxN_V cells (default 40x20)")  # fmt: skip
+    ap.add_argument("--grid", type=_parse_grid, default=DEFAULT_GRID,
+                    help="N_THETAxN_V cells (default 40x39)")  # fmt: skip
     ap.add_argument("--theta-min", type=float, default=1e-3, help="[rad]")
     ap.add_argument("--theta-max", type=float, default=1.5, help="[rad]")
     ap.add_argument("--v-min", type=float, default=5.0, help="[m/s]")
@@ -796,7 +811,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="processes of the brute-force pool")  # fmt: skip
     ap.add_argument("--orbits", type=int, default=MAP_CYCLE_ORBITS,
                     help="maximum orbits per cycle family")  # fmt: skip
-    ap.add_argument("--ntst", type=int, default=DEFAULT_CYCLE_NTST,
+    ap.add_argument("--ntst", type=int, default=MAP_CYCLE_NTST,
                     help="mesh intervals of the cycles")  # fmt: skip
     ap.add_argument(
         "--reuse",
@@ -960,8 +975,25 @@ def main(argv: Sequence[str] | None = None) -> int:
           + ", ".join(f"{a} / {b}: {n}" for (a, b), n in sorted(conf.items())))  # fmt: skip
     print(f"agreement on the final attractor: {pct:.1f} % ({sum(fa.values())} of {len(done)}); "
           f"on the outcome: {pct_out:.1f} %")  # fmt: skip
+    # the issue's minimum grid (40 x 20) when it is contained in this one (e.g. 40 x 39: every
+    # other initial speed): its agreement, and its brute-force cost estimated from its runs'
+    # own wall times (not a separate measurement)
+    sub_V = np.linspace(args.v_min, args.v_max, 20)
+    sub_j = [j for j, V in enumerate(V_inits) if np.any(np.isclose(V, sub_V, rtol=0, atol=1e-9))]
+    sub = None
+    if n_v > 20 and len(sub_j) == 20:
+        sub_cells = [c for c in done if c[1] in sub_j]
+        n_ok = sum(fa[c] for c in sub_cells)
+        est = sum(runs[c]["wall_time"] for c in sub_cells) / args.jobs
+        sub = {"grid": [n_theta, 20], "cells": len(sub_cells), "agreeing": n_ok,
+               "agreement_pct": 100.0 * n_ok / len(sub_cells), "brute_force_estimate_s": est}
+        print(f"sub-grid {n_theta} x 20 (every {(n_v - 1) // 19}th initial speed): agreement "
+              f"{sub['agreement_pct']:.1f} % ({n_ok} of {len(sub_cells)}); its runs' wall "
+              f"times sum to {est * args.jobs:.0f} s, {est:.0f} s on {args.jobs} processes "
+              f"(an estimate, not measured alone): {est / t_cont:.1f} x the map")  # fmt: skip
     speedup = t_brute / t_cont
     summary = {
+        "subgrid_40x20": sub,
         "params": str(param_path), "key": key, "grid": [n_theta, n_v], "V0": V0,
         "thetas": thetas.tolist(), "V_inits": V_inits.tolist(), "settings": settings,
         "machine": {"host": platform.node(), "cores": os.cpu_count()},

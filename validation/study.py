@@ -81,23 +81,28 @@ step, which resolves the flat folds at θ_l ≈ 0.0035–0.0094 rad (see docs of
 DEFAULT_CYCLE_SETTINGS = Settings(ds=0.05, ds_max=2.0, max_steps=110)
 """Step control of the periodic-orbit families (first orbit amplitude 0.05 in L2 norm), used
 with :data:`DEFAULT_CYCLE_NTST` intervals. Shipped set F4 at 77 m/s: the stable family from
-HB1 (θ 0.578) grows into a relaxation-like orbit whose θ step shrinks to ~2e-4 rad per orbit
-past θ ≈ 0.538; 110 orbits reach θ ≈ 0.519 (period ≈ 19 s, V ≈ 3.2–6.7 m/s), the stable
-window the time runs confirm, in ~45 s of wall time on a loaded 2-core machine. With the spec
-set the family from its steering Hopf point is a canard-like explosion at almost fixed
-θ_l ≈ 0.1748 rad whose period grows by only ~0.05 s per orbit."""
+HB1 (θ 0.578) grows into a relaxation-like orbit (sharp fronts; the corrector converges only
+for steps up to ~0.2-0.3). With the engine's step control by corrector work (session 3),
+110 orbits reach θ ≈ 0.41 (period ≈ 24 s, V ≈ 1.1–7.7 m/s; 97 orbits to 0.45, 125 to 0.35),
+the stable window the time runs confirm; before, the step stayed at 0.04 past θ 0.538 and
+110 orbits reached only θ 0.519. With 60 intervals the family stalls at θ ≈ 0.338 (spurious
+folds: the mesh no longer resolves the orbit as its speed minimum approaches 0.5 m/s); 120
+intervals pass there (T 26.81 s, V 0.466–8.568 m/s at θ 0.3347, as the time runs) at ~3× the
+cost. With the spec set the family from its steering Hopf point is a canard-like explosion at
+almost fixed θ_l ≈ 0.1748 rad whose period grows by only ~0.05 s per orbit."""
 
 DEFAULT_CYCLE_NTST = 60
-"""Mesh intervals of the cycle collocation (degree ``ncol`` = 4, adaptive mesh). 40 intervals
-are too few for the F4 family's relaxation orbits: the corrector (chord or full Newton
-alike) fails at the minimum step at θ ≈ 0.5385, T ≈ 15.4 s after 25 orbits; 50 intervals
-continue but with steps ~4× shorter (150 orbits reach only θ 0.531); 60 intervals reach
-θ 0.500 in 150 orbits (measured 2026-12-15)."""
+"""Mesh intervals of the cycle collocation (degree ``ncol`` = 4, adaptive mesh). With the
+earlier step control 40 intervals failed at the minimum step at θ ≈ 0.5385 (T ≈ 15.4 s) on
+the F4 family's relaxation orbits; with the current one (step by corrector work, adaptations
+that break the orbit undone) 40 intervals pass and reach θ 0.40 in 131 orbits, but leave more
+orbits with untrusted multipliers; 60 intervals reach θ 0.40 in 114 orbits (measured
+2026-12-15)."""
 
 DEFAULT_PERIOD_BOUND_FACTOR = 3.0
 """A family stops when its period exceeds this factor times the Hopf period (F4: 25.7 s,
-beyond the ~19 s reached in :data:`DEFAULT_CYCLE_SETTINGS`' orbits; the bound catches a
-family heading for a homoclinic orbit)."""
+reached at θ ≈ 0.361 after ~140 orbits, beyond the ~24 s of :data:`DEFAULT_CYCLE_SETTINGS`'
+110 orbits; the bound catches a family heading for a homoclinic orbit)."""
 
 STEERING_SHARE_THRESHOLD = 0.5
 """A Hopf point is a *steering* Hopf when :func:`steering_share` of its eigenvector is at least
