@@ -987,7 +987,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         est = sum(runs[c]["wall_time"] for c in sub_cells) / args.jobs
         sub = {"grid": [n_theta, 20], "cells": len(sub_cells), "agreeing": n_ok,
                "agreement_pct": 100.0 * n_ok / len(sub_cells), "brute_force_estimate_s": est}
-        print(f"sub-grid {n_theta} x 20 (every {(n_v - 1) // 19}th initial speed): agreement "
+        every = "other" if (n_v - 1) // 19 == 2 else f"{(n_v - 1) // 19}th"
+        print(f"sub-grid {n_theta} x 20 (every {every} initial speed): agreement "
               f"{sub['agreement_pct']:.1f} % ({n_ok} of {len(sub_cells)}); its runs' wall "
               f"times sum to {est * args.jobs:.0f} s, {est:.0f} s on {args.jobs} processes "
               f"(an estimate, not measured alone): {est / t_cont:.1f} x the map")  # fmt: skip
