@@ -202,25 +202,20 @@ class CycleBand:
     period: np.ndarray | None = None
     """Periods of the orbits [s] (for comparing the runs' cycles; not used by the rule)."""
 
-    def orbit_at(self, theta: float) -> list[tuple[float, float, float]]:
+    def _interpolated(self, theta: float, arrays: Sequence[np.ndarray]) -> list[tuple[float, ...]]:
+        """The ``arrays`` interpolated where the stable orbits pass θ_l = ``theta``."""
+        return [tuple(float(arr[i] + a * (arr[i + 1] - arr[i])) for arr in arrays)
+                for i, a in _crossings(self.theta, theta)]  # fmt: skip
+
+    def orbit_at(self, theta: float) -> list[tuple[float, ...]]:
         """(V_lo, V_hi, period) of the stable orbits passing θ_l = ``theta`` (interpolated)."""
         if self.period is None:
             return []
-        out = []
-        for i, a in _crossings(self.theta, theta):
-            vals = [arr[i] + a * (arr[i + 1] - arr[i]) for arr in (self.V_lo, self.V_hi,
-                                                                    self.period)]  # fmt: skip
-            out.append((float(vals[0]), float(vals[1]), float(vals[2])))
-        return out
+        return self._interpolated(theta, (self.V_lo, self.V_hi, self.period))
 
-    def at(self, theta: float) -> list[tuple[float, float]]:
+    def at(self, theta: float) -> list[tuple[float, ...]]:
         """Speed bands (lo, hi) where the stable orbits pass θ_l = ``theta`` (interpolated)."""
-        out = []
-        for i, a in _crossings(self.theta, theta):
-            lo = self.V_lo[i] + a * (self.V_lo[i + 1] - self.V_lo[i])
-            hi = self.V_hi[i] + a * (self.V_hi[i + 1] - self.V_hi[i])
-            out.append((float(lo), float(hi)))
-        return out
+        return self._interpolated(theta, (self.V_lo, self.V_hi))
 
 
 def _crossings(th: np.ndarray, theta: float) -> list[tuple[int, float]]:
