@@ -248,15 +248,11 @@ class Problem:
         return D.reshape((k, n, self.m) if index is None else (k, n))
 
     def _fd_x(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        if self.vectorized and self.jac is None:
+            # the one-point case of the batched central differences (same steps, same call)
+            return self.jac_x_many(x[None, :], p[None, :])[0]
         n = self.n
         h = _fd_step(x)
-        if self.vectorized:
-            X = np.tile(x, (2 * n, 1))
-            idx = np.arange(n)
-            X[idx, idx] += h
-            X[n + idx, idx] -= h
-            F = np.asarray(self.f(X, np.tile(p, (2 * n, 1))), dtype=float)
-            return ((F[:n] - F[n:]) / (2.0 * h)[:, None]).T
         J = np.empty((n, n))
         for j in range(n):
             xp = x.copy()
