@@ -24,8 +24,10 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
+import scipy.linalg as sla
 
 from ._colloc import Collocation
 
@@ -72,17 +74,49 @@ def interval_maps(col: Collocation, T: float, Jx: np.ndarray) -> np.ndarray:
 
 
 def _scaled_block_product(Rs: np.ndarray, a: int, b: int) -> tuple[np.ndarray, float]:
-    """``R_{K-1}[a:b,a:b] ... R_0[a:b,a:b]`` as ``(P, log_scale)`` without overflow."""
+    """``R_{K-1}[a:b,a:b] ... R_0[a:b,a:b]`` as ``(P, log_scale)`` without overflow.
+
+    ``Rs`` holds the factors in LAPACK's ``geqrf`` layout: R on and above the diagonal, the
+    Householder vectors (ignored here) below it.
+    """
     P = np.eye(b - a)
     log_scale = 0.0
-    for R in Rs:
-        P = R[a:b, a:b] @ P
-        s = np.max(np.abs(P))
-        if s == 0.0 or not np.isfinite(s):
+    for R in np.triu(Rs[:, a:b, a:b]):
+        P = R @ P
+        s = float(np.abs(P).max())
+        if s == 0.0 or not math.isfinite(s):
             return P, log_scale
         P /= s
-        log_scale += np.log(s)
+        log_scale += np.log(s)  # numpy log, not math.log: the same bits as before
     return P, log_scale
+
+
+# LAPACK's Householder QR called directly: numpy's qr wraps the same two routines (geqrf, then
+# orgqr for Q; the same Q and R bit for bit) in ~20 us of checks and copies per call, which
+# was most of the cost of a sweep over 40 factors of size 12.
+_GEQRF, _ORGQR = sla.get_lapack_funcs(("geqrf", "orgqr"), (np.zeros((1, 1)),))
+
+
+def _qr_sweep(Ms: np.ndarray, Q: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """One sweep ``Ms[g] Q_g = Q_{g+1} R_g`` from ``Q_0 = Q``; returns ``Q_K``.
+
+    ``out[g]`` receives ``R_g`` in geqrf layout (R on and above the diagonal). No sign
+    convention is imposed on R's diagonal: Householder QR of ``A S`` (S = diag(±1)) gives
+    exactly the Q of ``A`` and ``R S``, so the Q's, and with them the convergence test, are
+    bit for bit those of an iteration normalised to a positive diagonal; the signs are
+    accounted for where the multipliers are formed.
+    """
+    n = Q.shape[0]
+    lwork = 64 * n
+    for g in range(Ms.shape[0]):
+        qr, tau, _, info = _GEQRF(Ms[g] @ Q, lwork=lwork, overwrite_a=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"geqrf failed on Floquet factor {g} (info {info})")
+        Q, _, info = _ORGQR(qr, tau, lwork=lwork)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"orgqr failed on Floquet factor {g} (info {info})")
+        out[g] = qr
+    return Q
 
 
 def multipliers_from_maps(
@@ -121,26 +155,25 @@ def multipliers_from_maps(
     Q_start = np.eye(n) if Q0 is None else Q0
     # from the identity the ordering by modulus needs a sweep to settle
     min_sweeps = 2 if Q0 is None else 1
+    Rs = np.empty((K, n, n))
     with np.errstate(divide="ignore"):
         for sweep in range(1, _MAX_SWEEPS + 1):
-            Q = Q_start
-            Rs = np.empty((K, n, n))
-            for g in range(K):
-                Q, R = np.linalg.qr(Ms[g] @ Q)
-                s = np.where(np.diag(R) < 0.0, -1.0, 1.0)
-                Q = Q * s[None, :]
-                Rs[g] = s[:, None] * R
+            Q = _qr_sweep(Ms, Q_start, Rs)
             W = Q_start.T @ Q
-            logd = np.sum(np.log(np.abs(np.einsum("gii->gi", Rs))), axis=0)
+            diag = np.einsum("gii->gi", Rs)
+            logd = np.sum(np.log(np.abs(diag)), axis=0)
             boundaries = _converged_boundaries(W, logd)
             Q_start = Q
             if sweep >= min_sweeps and _all_separated_converged(boundaries, logd):
                 break
+    # sign of each diagonal product (a multiplier's sign when its block is 1x1)
+    sign = np.prod(np.where(diag < 0.0, -1.0, 1.0), axis=0)
     cuts = [0, *[b for b in range(1, n) if boundaries[b]], n]
     mu = []
     for a, b in itertools.pairwise(cuts):
         if b - a == 1:
-            mu.append(W[a, a] / abs(W[a, a]) * np.exp(logd[a]) if W[a, a] != 0 else 0.0)
+            w = W[a, a]
+            mu.append(sign[a] * np.copysign(1.0, w) * np.exp(logd[a]) if w != 0 else 0.0)
             continue
         P, log_scale = _scaled_block_product(Rs, a, b)
         ev = np.linalg.eigvals(W[a:b, a:b] @ P)
@@ -158,10 +191,18 @@ def _converged_boundaries(W: np.ndarray, logd: np.ndarray) -> np.ndarray:
     the coupling times that multiplier's own condition number, whatever ``||M||`` is.
     """
     n = W.shape[0]
+    # Frobenius norms of every corner block at once: LL[b, b-1] = ||W[b:, :b]||²,
+    # UR[b-1, b] = ||W[:b, b:]||² (sums of squares accumulated towards the corners).
+    S = W * W
+    LL = np.cumsum(np.cumsum(S[::-1], axis=0)[::-1], axis=1)
+    UR = np.cumsum(np.cumsum(S[:, ::-1], axis=1)[:, ::-1], axis=0)
+    b = np.arange(1, n)
+    coupling = np.sqrt(np.maximum(LL[b, b - 1], UR[b - 1, b]))
+    # min(logd[:b]) >= max(logd[b:]): the ordering by modulus holds across the split
+    head_min = np.minimum.accumulate(logd)[:-1]
+    tail_max = np.maximum.accumulate(logd[::-1])[::-1][1:]
     ok = np.zeros(n + 1, dtype=bool)
-    for b in range(1, n):
-        coupling = max(np.linalg.norm(W[b:, :b]), np.linalg.norm(W[:b, b:]))
-        ok[b] = bool(np.min(logd[:b]) >= np.max(logd[b:]) and coupling <= _COUPLING_TOL)
+    ok[1:n] = (head_min >= tail_max) & (coupling <= _COUPLING_TOL)
     return ok
 
 
@@ -179,16 +220,16 @@ def _all_separated_converged(ok: np.ndarray, logd: np.ndarray) -> bool:
     rise = np.diff(logd) > _SEPARATION
     if np.any(rise & (logd[1:] >= _LOG_NEGLIGIBLE)):
         return False  # the ordering by modulus has not settled yet (above negligible)
-    for b in range(1, n):
-        if np.min(logd[:b]) < _LOG_NEGLIGIBLE:
-            break
-        if np.min(logd[:b]) - np.max(logd[b:]) > _SEPARATION and not ok[b]:
-            return False
-    cuts = [0, *[b for b in range(1, n) if ok[b]], n]
+    # splits b = 1..n-1 while min(logd[:b]) is not negligible (it only decreases with b)
+    head_min = np.minimum.accumulate(logd)[:-1]
+    tail_max = np.maximum.accumulate(logd[::-1])[::-1][1:]
+    live = head_min >= _LOG_NEGLIGIBLE
+    if np.any(live & (head_min - tail_max > _SEPARATION) & ~ok[1:n]):
+        return False
+    cuts = [0, *np.flatnonzero(ok[1:n]) + 1, n]
     for a, b in itertools.pairwise(cuts):
-        top = np.max(logd[a:b])
-        bottom = max(np.min(logd[a:b]), _LOG_NEGLIGIBLE)
-        if top - bottom > _CLUSTER_SPAN:
+        block = logd[a:b]
+        if block.max() - max(block.min(), _LOG_NEGLIGIBLE) > _CLUSTER_SPAN:
             return False
     return True
 
