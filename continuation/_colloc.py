@@ -17,6 +17,7 @@ A pseudo-arclength (or a fixing) row is appended by the caller.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -26,6 +27,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ._problem import Problem
+
+logger = logging.getLogger(__name__)
+
+# Default of Collocation.factor: "condensed" (CondensedLU) or "superlu" (sparse LU of the
+# assembled matrix, Collocation.factorize).
+LU_METHOD = "condensed"
 
 
 def _gauss_points(ncol: int) -> tuple[np.ndarray, np.ndarray]:
@@ -284,6 +291,33 @@ class Collocation:
     def _pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _bordered_pattern(self.ntst, self.ncol, self.n)
 
+    def _jacobian_parts(
+        self,
+        u: np.ndarray,
+        counter: dict,
+        F: np.ndarray | None,
+        exact_fp: bool,
+        out: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """Field evaluations and collocation blocks of the Jacobian at ``u``.
+
+        Returns ``(blocks, Jx, F, Fp, T)``: ``blocks[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) -
+        T L[k,l] J[j,k,i,i2]`` (``(ntst, ncol, n, ncol + 1, n)``, written into ``out`` when
+        given), the field Jacobians, ``f`` and ``∂f/∂lam`` at the Gauss points and the period.
+        """
+        X, T, lam = self.split(u)
+        Xc, _ = self.at_gauss(X)
+        Jx = self.eval_jac(Xc, lam, counter)
+        if F is None:
+            F = self.eval_f(Xc, lam, counter)
+        Fp = self.eval_fp(Xc, lam, counter, F, exact=exact_fp)
+        # the first term depends only on the mesh (cached), -T L J is one broadcast product
+        const = self._derivative_blocks
+        blocks = np.empty(const.shape) if out is None else out.reshape(const.shape)
+        np.multiply((-T) * self.Lg[None, :, None, :, None], Jx[:, :, :, None, :], out=blocks)
+        blocks += const
+        return blocks, Jx, F, Fp, T
+
     def bordered_jacobian(
         self,
         u: np.ndarray,
@@ -302,23 +336,21 @@ class Collocation:
         ``dfdp`` (one sweep of ``f`` instead of one of ``dfdp``; relative error ~1e-8): for a
         chord matrix, which only sets the convergence rate of the corrector.
         """
-        X, T, lam = self.split(u)
+        nb = self._derivative_blocks.size
+        data = np.empty(nb + 2 * (self.ntst * self.ncol * self.n + self.n) + self.n_x + self.size)
+        _, Jx, F, Fp, T = self._jacobian_parts(u, counter, F, exact_fp, out=data[:nb])
+        return self._csc(data, F, Fp, T, dXref, border), Jx
+
+    def _csc(self, data, F, Fp, T, dXref, border) -> sp.csc_matrix:
+        """The bordered matrix from a buffer whose first entries hold the collocation blocks.
+
+        The entries are written in the natural order of :func:`_bordered_pattern` into the
+        rest of ``data``; the CSC values are one permutation of it (no COO sorting).
+        """
         n = self.n
-        Xc, _ = self.at_gauss(X)
-        Jx = self.eval_jac(Xc, lam, counter)
-        if F is None:
-            F = self.eval_f(Xc, lam, counter)
-        Fp = self.eval_fp(Xc, lam, counter, F, exact=exact_fp)
-        # The entries in the natural order of _bordered_pattern, written into one buffer:
-        # block[j,k,i,l,i2] = D[k,l]/h_j delta(i,i2) - T L[k,l] J[j,k,i,i2], where the first
-        # term depends only on the mesh (cached) and -T L J is one broadcast product.
-        const = self._derivative_blocks
-        nb, ncoll = const.size, F.size
+        nb = self._derivative_blocks.size
+        ncoll = F.size
         sizes = np.cumsum([nb, ncoll, ncoll, n, n, self.n_x, self.size])
-        data = np.empty(sizes[-1])
-        blocks = data[:nb].reshape(const.shape)
-        np.multiply((-T) * self.Lg[None, :, None, :, None], Jx[:, :, :, None, :], out=blocks)
-        blocks += const
         np.negative(F.ravel(), out=data[sizes[0] : sizes[1]])
         np.multiply(-T, Fp.ravel(), out=data[sizes[1] : sizes[2]])
         data[sizes[2] : sizes[3]] = 1.0
@@ -326,8 +358,51 @@ class Collocation:
         data[sizes[4] : sizes[5]] = self.phase_row(dXref)
         data[sizes[5] :] = border
         order, indices, indptr = self._pattern
-        M = sp.csc_matrix((data[order], indices, indptr), shape=(self.size, self.size))
-        return M, Jx
+        return sp.csc_matrix((data[order], indices, indptr), shape=(self.size, self.size))
+
+    def factor(
+        self,
+        u: np.ndarray,
+        dXref: np.ndarray,
+        border: np.ndarray,
+        counter: dict,
+        F: np.ndarray | None = None,
+        exact_fp: bool = True,
+        method: str | None = None,
+    ) -> tuple[CondensedLU | SuperLU | ReorderedLU, np.ndarray]:
+        """Factorisation of the matrix of :meth:`bordered_jacobian`, and the field Jacobians.
+
+        Same arguments as :meth:`bordered_jacobian`; returns ``(lu, Jx)`` where ``lu.solve(b)``
+        solves with that matrix (``b`` of shape ``(size,)`` or ``(size, k)``).
+
+        ``method`` (default :data:`LU_METHOD`): ``"condensed"`` eliminates the unknowns
+        block by block without forming the sparse matrix (:class:`CondensedLU`, about 4x
+        cheaper on 40 x 4 points in 12 states); ``"superlu"`` assembles the sparse matrix and
+        calls :meth:`factorize`. The condensed path falls back to SuperLU when one of its
+        local eliminations meets a (numerically) singular block, and counts it in
+        ``counter["lu_fallbacks"]`` (the key is created at the first fallback).
+        """
+        method = LU_METHOD if method is None else method
+        if method not in ("condensed", "superlu"):
+            raise ValueError(f"method must be 'condensed' or 'superlu', got {method!r}")
+        if method == "condensed":
+            blocks, Jx, F, Fp, T = self._jacobian_parts(u, counter, F, exact_fp)
+            E = np.stack([-F.reshape(self.ntst, -1), (-T) * Fp.reshape(self.ntst, -1)], axis=2)
+            dense = np.empty((2, self.size))
+            dense[0, : self.n_x] = self.phase_row(dXref)
+            dense[0, self.n_x :] = 0.0
+            dense[1] = border
+            shape = (self.ntst, self.ncol * self.n, (self.ncol + 1) * self.n)
+            lu = CondensedLU.build(blocks.reshape(shape), E, dense, self.ncol, self.n)
+            if lu is not None:
+                return lu, Jx
+            counter["lu_fallbacks"] = counter.get("lu_fallbacks", 0) + 1
+            logger.debug("condensed factorisation met a singular block; using SuperLU")
+            data = np.empty(blocks.size + 2 * (F.size + self.n) + self.n_x + self.size)
+            data[: blocks.size] = blocks.ravel()
+            return self.factorize(self._csc(data, F, Fp, T, dXref, border)), Jx
+        M, Jx = self.bordered_jacobian(u, dXref, border, counter, F, exact_fp)
+        return self.factorize(M), Jx
 
     def factorize(self, M: sp.csc_matrix) -> SuperLU | ReorderedLU:
         """Sparse LU of a matrix from :meth:`bordered_jacobian` (``.solve(b)`` like SuperLU's).
@@ -341,15 +416,7 @@ class Collocation:
         the factors, and the solutions, are the same as those of a fresh
         ``splu(M, permc_spec="MMD_AT_PLUS_A")``.
         """
-        key = (self.ntst, self.ncol, self.n)
-        reorder = _COLUMN_ORDERS.get(key)
-        if reorder is None:
-            lu = spla.splu(M, permc_spec="MMD_AT_PLUS_A")
-            _remember_order(key, np.asarray(lu.perm_c), M)
-            return lu
-        q, gather, indices, indptr = reorder
-        Mq = sp.csc_matrix((M.data[gather], indices, indptr), shape=M.shape)
-        return ReorderedLU(spla.splu(Mq, permc_spec="NATURAL"), q)
+        return _splu_reordered((self.ntst, self.ncol, self.n), M)
 
     # -- interpolation -------------------------------------------------------------------------
     def evaluate(self, X: np.ndarray, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
@@ -428,12 +495,270 @@ class ReorderedLU:
         return x
 
 
-# Column orders of the bordered matrices by pattern (ntst, ncol, n): the inverse of SuperLU's
-# perm_c, and the gather index, row indices and column pointers of M[:, q] in CSC.
-_COLUMN_ORDERS: dict[tuple[int, int, int], tuple[np.ndarray, ...]] = {}
+# The interval elimination of CondensedLU gives up (for SuperLU's global pivoting on the
+# whole matrix) when the triangular factor of an interval's interior columns has a diagonal
+# ratio below this: its inverse would amplify rounding errors beyond ~1e-6 of the block.
+_CONDENSED_PIVOT_TOL = 1e-10
 
 
-def _remember_order(key: tuple[int, int, int], perm_c: np.ndarray, M: sp.csc_matrix) -> None:
+def _inv_upper(U: np.ndarray) -> np.ndarray:
+    """Inverses of a stack of nonsingular upper-triangular matrices ``(K, s, s)``.
+
+    Recursive 2 x 2 blocking, ``[[A, B], [0, C]]^-1 = [[A^-1, -A^-1 B C^-1], [0, C^-1]]``
+    (LAPACK's ``trtri`` recursion; both halves of an even size in one call), down to
+    row-by-row back substitution over the whole stack for ``s <= 18``: batched products and
+    elementwise work, where numpy's batched ``inv`` (an LU per matrix) costs about 5x more
+    for the 36 x 36 factors of 4 points in 12 states.
+    """
+    K, s, _ = U.shape
+    if s <= 18:
+        X = np.zeros_like(U)
+        d = 1.0 / np.diagonal(U, axis1=1, axis2=2)
+        X[:, s - 1, s - 1] = d[:, s - 1]
+        for i in range(s - 2, -1, -1):
+            # row i of U X = I: X[i, j] = -sum_{m > i} U[i, m] X[m, j] / U[i, i] for j > i
+            rest = np.einsum("km,kmj->kj", U[:, i, i + 1 :], X[:, i + 1 :, i + 1 :])
+            X[:, i, i + 1 :] = -rest * d[:, i, None]
+            X[:, i, i] = d[:, i]
+        return X
+    a = s // 2
+    if 2 * a == s:
+        both = _inv_upper(np.concatenate([U[:, :a, :a], U[:, a:, a:]]))
+        Ai, Ci = both[:K], both[K:]
+    else:
+        Ai, Ci = _inv_upper(U[:, :a, :a]), _inv_upper(U[:, a:, a:])
+    out = np.zeros_like(U)
+    out[:, :a, :a] = Ai
+    out[:, a:, a:] = Ci
+    out[:, :a, a:] = -(Ai @ U[:, :a, a:]) @ Ci
+    return out
+
+
+def _householder(local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """QR of a stack of tall matrices ``(K, p, q)`` as ``(V, M1, R^-1)``; None if singular.
+
+    ``Q^T local = [R; 0]`` with ``Q^T x = x - V (M1 x)`` (compact WY form ``Q = I - V T V^T``,
+    ``M1 = T^T V^T``): one batched LAPACK ``geqrf`` (numpy's ``mode="raw"``), then ``T`` from
+    Puglisi's identity ``T^-1 = triu(V^T V, 1) + diag(1 / tau)`` (``tau = 2 / |v|^2``), so that
+    applying ``Q^T`` is two thin matrix products and ``Q`` is never formed (``orgqr``, numpy's
+    ``mode="complete"``, costs 3x the factorisation here). ``None`` when ``R`` is
+    numerically singular (:data:`_CONDENSED_PIVOT_TOL`) or not finite.
+    """
+    K, _, q = local.shape
+    h, tau = np.linalg.qr(local, mode="raw")
+    a = h.transpose(0, 2, 1)  # geqrf's output: R on and above the diagonal, reflectors below
+    R = np.triu(a[:, :q, :])
+    d = np.abs(np.diagonal(R, axis1=1, axis2=2))
+    if not np.all(np.isfinite(d)) or np.any(
+        np.min(d, axis=1) <= _CONDENSED_PIVOT_TOL * np.max(d, axis=1)
+    ):
+        return None
+    V = np.tril(a, -1)
+    diag = np.arange(q)
+    V[:, diag, diag] = 1.0
+    # tau = 0 (a column already zero below the diagonal): LAPACK's reflector is the identity,
+    # for which the identity for T^-1 fails; the reflection v = e_i, tau = 2 (a sign flip of
+    # row i, which later reflectors do not touch) serves instead, with row i of R negated
+    skip = tau == 0.0
+    if np.any(skip):
+        tau = np.where(skip, 2.0, tau)
+        R[skip] = -R[skip]
+    VT = np.ascontiguousarray(V.transpose(0, 2, 1))
+    Tinv = np.triu(VT @ V, 1)
+    Tinv[:, diag, diag] = 1.0 / tau
+    inverses = _inv_upper(np.concatenate([Tinv, R]))  # both in one recursion
+    M1 = inverses[:K].transpose(0, 2, 1) @ VT
+    return V, M1, inverses[K:]
+
+
+class CondensedLU:
+    """Condensation of the bordered collocation matrix, then a sparse LU of what is left.
+
+    The matrix of :meth:`Collocation.bordered_jacobian` is factorised without forming it:
+
+    1. On each mesh interval the ``ncol n`` collocation equations are rotated by the QR
+       factorisation of their columns on the ``(ncol - 1) n`` interior node values (all
+       intervals in one batched call). The first ``(ncol - 1) n`` rotated equations express
+       the interiors through the interval's end nodes, ``T`` and ``lam``; the last ``n``
+       relate only those (AUTO's condensation of parameters, with orthogonal local
+       pivoting instead of Gaussian). The phase and border rows are reduced with the
+       first ones.
+    2. What is left has the structure of a bordered collocation matrix with one point per
+       interval: ``ntst`` blocks of ``n`` rows between consecutive mesh nodes, with their
+       ``T`` and ``lam`` columns, the periodicity rows and the two dense rows, ``(ntst + 1) n
+       + 2`` unknowns (494 instead of 1934 for 40 x 4 points in 12 states). It is factorised
+       by SuperLU (partial pivoting over the whole reduced system, fill-reducing column order
+       computed once per size and reused, as in :meth:`Collocation.factorize`). Near a fold
+       or a period doubling the near-singularity of the unbordered system is in this part,
+       which the border removes; the interval blocks of step 1 are well conditioned.
+
+    Every operation of step 1 is orthogonal except the inverse of the triangular factor,
+    whose conditioning is checked: :meth:`build` returns ``None`` when an interval block is
+    numerically singular, and the caller falls back to SuperLU on the whole matrix.
+    """
+
+    def __init__(self, factors: tuple | None, reduced: SuperLU | ReorderedLU, ntst, ncol, n):
+        self._factors = factors  # (V, M1, [P R^-1; R^-1], H) of step 1, None for ncol = 1
+        self._reduced = reduced
+        self._ntst, self._ncol, self._n = ntst, ncol, n
+        self._size = (ntst * ncol + 1) * n + 2
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._size, self._size
+
+    @classmethod
+    def build(
+        cls, G: np.ndarray, E: np.ndarray, dense: np.ndarray, ncol: int, n: int
+    ) -> CondensedLU | None:
+        """Factorise from the blocks; ``None`` when an interval block is numerically singular.
+
+        Parameters
+        ----------
+        G : ndarray
+            Collocation blocks ``(ntst, ncol n, (ncol + 1) n)``: rows of interval ``j``, columns
+            of its nodes ``j ncol ... (j + 1) ncol``.
+        E : ndarray
+            Their ``T`` and ``lam`` columns, ``(ntst, ncol n, 2)``.
+        dense : ndarray
+            The phase row and the border row over all unknowns, ``(2, size)``.
+        ncol, n : int
+            Collocation points per interval, states.
+        """
+        nt = G.shape[0]
+        p = ncol * n
+        q = p - n
+        n_x = (nt * ncol + 1) * n
+        Dx = dense[:, :n_x]
+        Pn = Dx.reshape(2, nt * ncol + 1, n)[:, ::ncol].copy()  # dense rows on the mesh nodes
+        Pe = np.array(dense[:, n_x:], dtype=float)
+        outer = np.concatenate([G[:, :, :n], G[:, :, p:], E], axis=2)  # (nt, p, 2n + 2)
+        factors = None
+        if ncol > 1:
+            qr = _householder(G[:, :, n:p])
+            if qr is None:
+                return None
+            V, M1, Rinv = qr
+            rotated = outer - V @ (M1 @ outer)  # Q^T outer
+            H = Rinv @ rotated[:, :q]  # interiors z = R^-1 (Q1^T b) - H y
+            # the dense rows' coefficients on the interiors, P (nt, 2, q): P z = P R^-1 Q1^T b
+            # - P H y, so they gain -P H on the outer unknowns y = (left, right, T, lam)
+            P = Dx[:, : n_x - n].reshape(2, nt, ncol, n)[:, :, 1:, :].reshape(2, nt, q)
+            PR = P.transpose(1, 0, 2) @ Rinv
+            PH = PR @ rotated[:, :q]
+            Pn[:, :-1] -= PH[:, :, :n].transpose(1, 0, 2)
+            Pn[:, 1:] -= PH[:, :, n : 2 * n].transpose(1, 0, 2)
+            Pe -= PH[:, :, 2 * n :].sum(axis=0)
+            factors = (V, M1, np.concatenate([PR, Rinv], axis=1), H)
+            B = rotated[:, q:]  # (nt, n, 2n + 2): the condensed blocks
+        else:
+            B = outer
+        data = np.concatenate(
+            [
+                B[:, :, : 2 * n].ravel(),
+                B[:, :, 2 * n].ravel(),
+                B[:, :, 2 * n + 1].ravel(),
+                np.ones(n),
+                -np.ones(n),
+                np.concatenate([Pn.reshape(2, -1), Pe], axis=1),
+            ],
+            axis=None,
+        )
+        if not np.all(np.isfinite(data)):
+            return None
+        order, indices, indptr = _reduced_pattern(nt, n)
+        size = (nt + 1) * n + 2
+        M = sp.csc_matrix((data[order], indices, indptr), shape=(size, size))
+        return cls(factors, _splu_reordered(("reduced", nt, n), M), nt, ncol, n)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``x`` with ``M x = b`` (``b`` of shape ``(size,)`` or ``(size, k)``)."""
+        b = np.asarray(b, dtype=float)
+        nt, nc, n = self._ntst, self._ncol, self._n
+        b2 = b.reshape(self._size, -1)
+        k = b2.shape[1]
+        ncoll = nt * nc * n
+        r = b2[:ncoll].reshape(nt, nc * n, k)
+        dense_rhs = b2[ncoll + n :]
+        if self._factors is not None:
+            V, M1, PR_Rinv, H = self._factors
+            t = r - V @ (M1 @ r)  # Q^T b per interval
+            q = nc * n - n
+            c = PR_Rinv @ t[:, :q]
+            dense_rhs = dense_rhs - c[:, :2].sum(axis=0)
+            r = t[:, q:]
+        y = self._reduced.solve(np.concatenate([r.reshape(nt * n, k), b2[ncoll:-2], dense_rhs]))
+        nodes = y[: (nt + 1) * n].reshape(nt + 1, n, k)
+        e = y[(nt + 1) * n :]
+        if self._factors is None:
+            return y.reshape(b.shape)
+        Y = np.concatenate([nodes[:-1], nodes[1:], np.broadcast_to(e, (nt, 2, k))], axis=1)
+        X = np.empty((nt, nc, n, k))
+        X[:, 0] = nodes[:-1]
+        X[:, 1:] = (c[:, 2:] - H @ Y).reshape(nt, nc - 1, n, k)
+        x = np.concatenate([X.reshape(ncoll, k), nodes[-1], e])
+        return x.reshape(b.shape)
+
+
+@lru_cache(maxsize=8)
+def _reduced_pattern(nt: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fixed CSC pattern of :class:`CondensedLU`'s reduced matrix: ``(order, indices, indptr)``.
+
+    Unknowns: the ``nt + 1`` mesh nodes, ``T``, ``lam``. Rows, in the natural order of the
+    entries: the condensed blocks ``(nt, n, 2 n)`` on the nodes ``j, j + 1``, their ``T`` and
+    ``lam`` columns, periodicity (+1 on node 0, -1 on node ``nt``), the two dense rows over
+    all unknowns. ``order`` permutes that order into CSC order (no position repeats).
+    """
+    size = (nt + 1) * n + 2
+    nb = nt * n
+    j = np.arange(nt)[:, None, None, None]
+    i = np.arange(n)[None, :, None, None]
+    l = np.arange(2)[None, None, :, None]
+    i2 = np.arange(n)[None, None, None, :]
+    shape = (nt, n, 2, n)
+    r_blk = np.broadcast_to(j * n + i, shape).ravel()
+    c_blk = np.broadcast_to((j + l) * n + i2, shape).ravel()
+    r_b = np.arange(nb)
+    r_per = nb + np.arange(n)
+    rows = np.concatenate([r_blk, r_b, r_b, r_per, r_per, np.repeat(size - 2 + np.arange(2), size)])
+    cols = np.concatenate(
+        [
+            c_blk,
+            np.full(nb, size - 2),
+            np.full(nb, size - 1),
+            np.arange(n),
+            nt * n + np.arange(n),
+            np.tile(np.arange(size), 2),
+        ]
+    )
+    order = np.lexsort((rows, cols))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
+    return order, rows[order].astype(np.int32), indptr.astype(np.int32)
+
+
+def _splu_reordered(key: tuple, M: sp.csc_matrix) -> SuperLU | ReorderedLU:
+    """SuperLU of ``M`` with the column order remembered for its pattern ``key``.
+
+    The first matrix of a pattern is ordered by SuperLU (minimum degree on ``M^T + M``); later
+    ones reuse that order with no ordering step (see :meth:`Collocation.factorize`).
+    """
+    reorder = _COLUMN_ORDERS.get(key)
+    if reorder is None:
+        lu = spla.splu(M, permc_spec="MMD_AT_PLUS_A")
+        _remember_order(key, np.asarray(lu.perm_c), M)
+        return lu
+    q, gather, indices, indptr = reorder
+    Mq = sp.csc_matrix((M.data[gather], indices, indptr), shape=M.shape)
+    return ReorderedLU(spla.splu(Mq, permc_spec="NATURAL"), q)
+
+
+# Column orders of the bordered matrices by pattern, (ntst, ncol, n), and of CondensedLU's
+# reduced ones, ("reduced", ntst, n): the inverse of SuperLU's perm_c, and the gather index,
+# row indices and column pointers of M[:, q] in CSC.
+_COLUMN_ORDERS: dict[tuple, tuple[np.ndarray, ...]] = {}
+
+
+def _remember_order(key: tuple, perm_c: np.ndarray, M: sp.csc_matrix) -> None:
     q = np.empty_like(perm_c)
     q[perm_c] = np.arange(perm_c.size)  # column j of SuperLU's permuted matrix is M[:, q[j]]
     starts, ends = M.indptr[q], M.indptr[q + 1]
@@ -443,7 +768,7 @@ def _remember_order(key: tuple[int, int, int], perm_c: np.ndarray, M: sp.csc_mat
     entry = (q, gather, M.indices[gather].copy(), indptr)
     for a in entry:
         a.setflags(write=False)
-    if len(_COLUMN_ORDERS) >= 8:
+    if len(_COLUMN_ORDERS) >= 16:
         _COLUMN_ORDERS.pop(next(iter(_COLUMN_ORDERS)))
     _COLUMN_ORDERS[key] = entry
 
