@@ -4,7 +4,10 @@ Why one file: numba's on-disk cache (``cache=True``) is invalidated only when th
 of the cached function itself changes, not when a function it calls from another module does.
 Keeping every jitted function, and the packing order of the parameter vector they index, in
 this single file makes a stale cache impossible. :mod:`reduced_model.laws` and
-:mod:`reduced_model.model` are plain-Python facades over these kernels.
+:mod:`reduced_model.model` are plain-Python facades over these kernels. The threaded batch
+loops (``parallel=True``, see "batches of states" below) are cached the same way (checked: a
+fresh process loads them without compiling); they must not call ``numba.get_num_threads``,
+which is a dynamic global that silently disables caching.
 
 Every scalar kernel is *type generic*: the same source compiles for ``float64`` and for
 ``complex128``. The complex version is what the model uses for complex-step derivatives, so the
@@ -37,9 +40,11 @@ the thrust F_t [N] in slot ``THRUST``.
 from __future__ import annotations
 
 import math
+import os
 
+import numba
 import numpy as np
-from numba import njit, vectorize
+from numba import njit, prange, vectorize
 
 RAD2DEG = 180.0 / math.pi
 
@@ -832,48 +837,142 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
                    + (cph * sth * sps - sph * cps) * w)  # fmt: skip
 
 
+# -- batches of states: serial row loops, and the same loops split over threads ------------
+# A batch of m rows is cut into contiguous chunks; each chunk runs the *serial* row loop with
+# its own work buffers, so a row's arithmetic is the same compiled code whichever path (and
+# thread) evaluates it, and the results are bit-for-bit those of the serial loop. The public
+# entry points are plain Python, so that the choice can depend on run-time state:
+#
+# * batches below _PAR_MIN_* rows run serially. A 1-row call (the time integrators call the
+#   right-hand side one state at a time, and the brute-force map runs such simulations in
+#   several processes at once) never touches the thread pool: no launch overhead, no
+#   oversubscription. The Python test costs ~0.1 us per call (2.3 us for the kernel alone).
+# * numba's thread count (``numba.set_num_threads`` / NUMBA_NUM_THREADS) is honoured: with
+#   one thread everything runs serially, without the pool.
+# * in a process created by fork() the serial path is always taken: numba's ``omp`` layer
+#   (GNU OpenMP, what numba picks here when TBB is absent) kills a forked child that launches
+#   a parallel region once the parent had used it, and fork-based worker pools are process-
+#   level parallel already.
+#
+# Break-even on the 2-core development machine (omp layer): a launch costs ~1-2 us while the
+# pool's threads are awake, tens of us when they sleep; a row costs ~2.5 us (rhs, aux) and
+# ~35 us (jac; dfdpv with a few slots).
+_PAR_MIN_ROWS = 32
+_PAR_MIN_ROWS_CS = 4  # complex-step kernels (jac, dfdpv): ~12x the work per row
+_MAX_CHUNKS = 16
+_FORKED = [False]
+
+
+def _mark_forked() -> None:
+    _FORKED[0] = True
+
+
+os.register_at_fork(after_in_child=_mark_forked)
+
+
+def _threads_usable() -> bool:
+    """Whether the parallel loops may be used in this process (see the note above)."""
+    return not _FORKED[0] and numba.get_num_threads() > 1
+
+
 @njit(cache=True)
-def rhs_batch(X, pv, full):
-    """Right-hand sides of the rows of X (m, n) -> (m, n); the single state is a 1-row batch."""
+def _chunk(c, nch, m):
+    """Rows ``[lo, hi)`` of chunk ``c`` of ``nch`` near-equal contiguous chunks of ``m`` rows."""
+    return c * m // nch, (c + 1) * m // nch
+
+
+@njit(cache=True)
+def _n_chunks(m):
+    """Chunks for ``m`` rows: at most ``_MAX_CHUNKS``, each allocating its buffers once.
+
+    A fixed count, not one per thread: numba's ``get_num_threads`` inside a kernel is a
+    dynamic global that disables the on-disk cache.
+    """
+    return min(m, _MAX_CHUNKS)
+
+
+@njit(cache=True)
+def _rhs_rows(X, pv, full, out, lo, hi):
+    aux = np.empty(N_AUX)
+    for i in range(lo, hi):
+        _eval(X[i], pv, out[i], aux, full)
+
+
+@njit(cache=True, parallel=True)
+def _rhs_par(X, pv, full, out):
+    m = X.shape[0]
+    nch = _n_chunks(m)
+    for c in prange(nch):
+        lo, hi = _chunk(c, nch, m)
+        _rhs_rows(X, pv, full, out, lo, hi)
+
+
+@njit(cache=True)
+def _rhs_serial(X, pv, full):
     m, n = X.shape
     out = np.empty((m, n))
-    aux = np.empty(N_AUX)
-    for i in range(m):
-        _eval(X[i], pv, out[i], aux, full)
+    _rhs_rows(X, pv, full, out, 0, m)
     return out
 
 
+def rhs_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
+    """Right-hand sides of the rows of X (m, n) -> (m, n); the single state is a 1-row batch.
+
+    Batches of at least ``_PAR_MIN_ROWS`` rows are split over numba's threads (identical
+    results); smaller ones, the 1-row calls of the time integrators included, run serially.
+    """
+    if X.shape[0] >= _PAR_MIN_ROWS and _threads_usable():
+        out = np.empty(X.shape)
+        _rhs_par(X, pv, full, out)
+        return out
+    return _rhs_serial(X, pv, full)
+
+
 @njit(cache=True)
-def aux_batch(X, pv, full):
-    """Auxiliary outputs (AUX_NAMES) of the rows of X (m, n) -> (m, N_AUX)."""
-    m, n = X.shape
-    out = np.empty(n)
-    aux = np.empty((m, N_AUX))
-    for i in range(m):
+def _aux_rows(X, pv, full, aux, lo, hi):
+    out = np.empty(X.shape[1])
+    for i in range(lo, hi):
         _eval(X[i], pv, out, aux[i], full)
+
+
+@njit(cache=True, parallel=True)
+def _aux_par(X, pv, full, aux):
+    m = X.shape[0]
+    nch = _n_chunks(m)
+    for c in prange(nch):
+        lo, hi = _chunk(c, nch, m)
+        _aux_rows(X, pv, full, aux, lo, hi)
+
+
+@njit(cache=True)
+def _aux_serial(X, pv, full):
+    m = X.shape[0]
+    aux = np.empty((m, N_AUX))
+    _aux_rows(X, pv, full, aux, 0, m)
     return aux
+
+
+def aux_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
+    """Auxiliary outputs (AUX_NAMES) of the rows of X (m, n) -> (m, N_AUX); threads as
+    :func:`rhs_batch`."""
+    if X.shape[0] >= _PAR_MIN_ROWS and _threads_usable():
+        aux = np.empty((X.shape[0], N_AUX))
+        _aux_par(X, pv, full, aux)
+        return aux
+    return _aux_serial(X, pv, full)
 
 
 _H = 1e-20
 
 
 @njit(cache=True)
-def jac_batch(X, pv, full):
-    """Complex-step Jacobians d f/d x of the rows of X (m, n) -> (m, n, n) (exact to round-off).
-
-    Per state, the real stroke-rate roots are found once for all directions (the memo of
-    :func:`_stroke_rate`), and the parameter vector stays real (a real factor times a complex
-    number has the same real and imaginary parts as with a zero imaginary part), so only the
-    state-dependent work is done in complex arithmetic: about 40 % less time per state than a
-    complex evaluation of everything per direction, with the same values to round-off.
-    """
-    m, n = X.shape
-    J = np.empty((m, n, n))
+def _jac_rows(X, pv, full, J, lo, hi):
+    n = X.shape[1]
     xc = np.empty(n, dtype=np.complex128)
     outc = np.empty(n, dtype=np.complex128)
     aux = np.empty(N_AUX, dtype=np.complex128)
     memo = np.empty(6)
-    for i in range(m):
+    for i in range(lo, hi):
         for j in range(n):
             for k in range(n):
                 xc[k] = X[i, k]
@@ -881,7 +980,42 @@ def jac_batch(X, pv, full):
             _eval_memo(xc, pv, outc, aux, full, memo, 1 if j == 0 else 2)
             for k in range(n):
                 J[i, k, j] = outc[k].imag / _H
+
+
+@njit(cache=True, parallel=True)
+def _jac_par(X, pv, full, J):
+    m = X.shape[0]
+    nch = _n_chunks(m)
+    for c in prange(nch):
+        lo, hi = _chunk(c, nch, m)
+        _jac_rows(X, pv, full, J, lo, hi)
+
+
+@njit(cache=True)
+def _jac_serial(X, pv, full):
+    m, n = X.shape
+    J = np.empty((m, n, n))
+    _jac_rows(X, pv, full, J, 0, m)
     return J
+
+
+def jac_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
+    """Complex-step Jacobians d f/d x of the rows of X (m, n) -> (m, n, n) (exact to round-off).
+
+    Per state, the real stroke-rate roots are found once for all directions (the memo of
+    :func:`_stroke_rate`), and the parameter vector stays real (a real factor times a complex
+    number has the same real and imaginary parts as with a zero imaginary part), so only the
+    state-dependent work is done in complex arithmetic: about 40 % less time per state than a
+    complex evaluation of everything per direction, with the same values to round-off.
+    Batches of at least ``_PAR_MIN_ROWS_CS`` rows are split over numba's threads (identical
+    results, see the note above :func:`rhs_batch`).
+    """
+    m, n = X.shape
+    if m >= _PAR_MIN_ROWS_CS and _threads_usable():
+        J = np.empty((m, n, n))
+        _jac_par(X, pv, full, J)
+        return J
+    return _jac_serial(X, pv, full)
 
 
 @njit(cache=True)
@@ -902,29 +1036,53 @@ def dfdpv(x, pv, slots, full):
 
 
 @njit(cache=True)
-def dfdpv_batch(X, pv, slots, full):
-    """:func:`dfdpv` at the rows of X (m, n) -> (m, n, len(slots)), one parameter vector.
-
-    The same complex steps as :func:`dfdpv`: the stepped slot is restored to its real value
-    after each direction instead of re-copying the whole vector, and the stroke-rate roots of
-    each state are found once for all slots (the memo of :func:`_stroke_rate`).
-    """
-    m, n = X.shape
-    ns = slots.shape[0]
-    D = np.empty((m, n, ns))
+def _dfdpv_rows(X, pv, slots, full, D, lo, hi):
+    n = X.shape[1]
     xc = np.empty(n, dtype=np.complex128)
     pc = pv.astype(np.complex128)
     outc = np.empty(n, dtype=np.complex128)
     aux = np.empty(N_AUX, dtype=np.complex128)
     memo = np.empty(6)
-    for i in range(m):
+    for i in range(lo, hi):
         for k in range(n):
             xc[k] = X[i, k]
-        for jj in range(ns):
+        for jj in range(slots.shape[0]):
             s = slots[jj]
             pc[s] += 1j * _H
             _eval_memo(xc, pc, outc, aux, full, memo, 1 if jj == 0 else 2)
             pc[s] = pv[s]
             for k in range(n):
                 D[i, k, jj] = outc[k].imag / _H
+
+
+@njit(cache=True, parallel=True)
+def _dfdpv_par(X, pv, slots, full, D):
+    m = X.shape[0]
+    nch = _n_chunks(m)
+    for c in prange(nch):
+        lo, hi = _chunk(c, nch, m)
+        _dfdpv_rows(X, pv, slots, full, D, lo, hi)
+
+
+@njit(cache=True)
+def _dfdpv_serial(X, pv, slots, full):
+    m, n = X.shape
+    D = np.empty((m, n, slots.shape[0]))
+    _dfdpv_rows(X, pv, slots, full, D, 0, m)
     return D
+
+
+def dfdpv_batch(X: np.ndarray, pv: np.ndarray, slots: np.ndarray, full: bool) -> np.ndarray:
+    """:func:`dfdpv` at the rows of X (m, n) -> (m, n, len(slots)), one parameter vector.
+
+    The same complex steps as :func:`dfdpv`: the stepped slot is restored to its real value
+    after each direction instead of re-copying the whole vector, and the stroke-rate roots of
+    each state are found once for all slots (the memo of :func:`_stroke_rate`). Threads as
+    :func:`jac_batch`.
+    """
+    m, n = X.shape
+    if m >= _PAR_MIN_ROWS_CS and _threads_usable():
+        D = np.empty((m, n, slots.shape[0]))
+        _dfdpv_par(X, pv, slots, full, D)
+        return D
+    return _dfdpv_serial(X, pv, slots, full)
