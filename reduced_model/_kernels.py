@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 
 import numba
 import numpy as np
@@ -853,6 +854,11 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
 #   (GNU OpenMP, what numba picks here when TBB is absent) kills a forked child that launches
 #   a parallel region once the parent had used it, and fork-based worker pools are process-
 #   level parallel already.
+# * otherwise each kernel picks the path that is faster *now* (:class:`_PathChooser`): on an
+#   idle 2-core machine the threaded loop is ~2x faster, but when another process holds the
+#   second core a fork-join loop waits for its descheduled worker - measured on the shared
+#   development machine (omp layer): the 4058 160-row rhs batches of the map's cycle family
+#   took 17.5 s instead of 0.8 s, its jac batches 6.7 s instead of 3.0 s.
 #
 # Break-even on the 2-core development machine (omp layer): a launch costs ~1-2 us while the
 # pool's threads are awake, tens of us when they sleep; a row costs ~2.5 us (rhs, aux) and
@@ -873,6 +879,59 @@ os.register_at_fork(after_in_child=_mark_forked)
 def _threads_usable() -> bool:
     """Whether the parallel loops may be used in this process (see the note above)."""
     return not _FORKED[0] and numba.get_num_threads() > 1
+
+
+_PROBE_INTERVAL = 1.0  # [s] wall time between re-measurements of the path not in use
+_EMA_WEIGHT = 0.25  # weight of a new measurement in the running time per row
+
+
+class _PathChooser:
+    """Serial or threaded loop for one kernel, from the measured wall time per row of each.
+
+    Both paths give the same bits, so the choice only affects speed. Each path's time per row
+    is a running (exponential) average; the faster path is used, and the other one is run
+    once more whenever it has not been measured for ``_PROBE_INTERVAL`` seconds, so a change
+    of load (another process taking or releasing the second core) is followed within about
+    a second. The threaded path is measured first. ``now`` is ``time.perf_counter()``.
+    """
+
+    __slots__ = ("last", "per_row")
+
+    def __init__(self) -> None:
+        self.per_row = [math.nan, math.nan]  # [s per row] serial, threaded
+        self.last = [-math.inf, -math.inf]  # when each path last ran
+
+    def threaded(self, now: float) -> bool:
+        """Whether the next call should take the threaded path."""
+        serial, threaded = self.per_row
+        if math.isnan(threaded):
+            return True
+        if math.isnan(serial):
+            return False
+        best = threaded < serial
+        other = not best
+        return other if now - self.last[other] > _PROBE_INTERVAL else best
+
+    def record(self, threaded: bool, per_row: float, now: float) -> None:
+        """Account one call of the given path that took ``per_row`` seconds per row."""
+        i = int(threaded)
+        old = self.per_row[i]
+        self.per_row[i] = per_row if math.isnan(old) else old + _EMA_WEIGHT * (per_row - old)
+        self.last[i] = now
+
+
+_CHOOSERS = {name: _PathChooser() for name in ("rhs", "aux", "jac", "dfdpv")}
+
+
+def _batched(name: str, serial, threaded, X: np.ndarray, *args) -> np.ndarray:
+    """Run ``serial(X, *args)`` or ``threaded(X, *args)`` as kernel ``name``'s chooser says."""
+    chooser = _CHOOSERS[name]
+    t0 = time.perf_counter()
+    use = chooser.threaded(t0)
+    out = threaded(X, *args) if use else serial(X, *args)
+    t1 = time.perf_counter()
+    chooser.record(use, (t1 - t0) / X.shape[0], t1)
+    return out
 
 
 @njit(cache=True)
@@ -918,14 +977,19 @@ def _rhs_serial(X, pv, full):
 def rhs_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
     """Right-hand sides of the rows of X (m, n) -> (m, n); the single state is a 1-row batch.
 
-    Batches of at least ``_PAR_MIN_ROWS`` rows are split over numba's threads (identical
-    results); smaller ones, the 1-row calls of the time integrators included, run serially.
+    Batches of at least ``_PAR_MIN_ROWS`` rows are split over numba's threads when that is
+    currently the faster path (:class:`_PathChooser`; identical results either way); smaller
+    ones, the 1-row calls of the time integrators included, always run serially.
     """
     if X.shape[0] >= _PAR_MIN_ROWS and _threads_usable():
-        out = np.empty(X.shape)
-        _rhs_par(X, pv, full, out)
-        return out
+        return _batched("rhs", _rhs_serial, _rhs_threaded, X, pv, full)
     return _rhs_serial(X, pv, full)
+
+
+def _rhs_threaded(X, pv, full):
+    out = np.empty(X.shape)
+    _rhs_par(X, pv, full, out)
+    return out
 
 
 @njit(cache=True)
@@ -956,10 +1020,14 @@ def aux_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
     """Auxiliary outputs (AUX_NAMES) of the rows of X (m, n) -> (m, N_AUX); threads as
     :func:`rhs_batch`."""
     if X.shape[0] >= _PAR_MIN_ROWS and _threads_usable():
-        aux = np.empty((X.shape[0], N_AUX))
-        _aux_par(X, pv, full, aux)
-        return aux
+        return _batched("aux", _aux_serial, _aux_threaded, X, pv, full)
     return _aux_serial(X, pv, full)
+
+
+def _aux_threaded(X, pv, full):
+    aux = np.empty((X.shape[0], N_AUX))
+    _aux_par(X, pv, full, aux)
+    return aux
 
 
 _H = 1e-20
@@ -1007,15 +1075,19 @@ def jac_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
     number has the same real and imaginary parts as with a zero imaginary part), so only the
     state-dependent work is done in complex arithmetic: about 40 % less time per state than a
     complex evaluation of everything per direction, with the same values to round-off.
-    Batches of at least ``_PAR_MIN_ROWS_CS`` rows are split over numba's threads (identical
-    results, see the note above :func:`rhs_batch`).
+    Batches of at least ``_PAR_MIN_ROWS_CS`` rows are split over numba's threads when that is
+    currently faster (identical results, see the note above :func:`rhs_batch`).
     """
-    m, n = X.shape
-    if m >= _PAR_MIN_ROWS_CS and _threads_usable():
-        J = np.empty((m, n, n))
-        _jac_par(X, pv, full, J)
-        return J
+    if X.shape[0] >= _PAR_MIN_ROWS_CS and _threads_usable():
+        return _batched("jac", _jac_serial, _jac_threaded, X, pv, full)
     return _jac_serial(X, pv, full)
+
+
+def _jac_threaded(X, pv, full):
+    m, n = X.shape
+    J = np.empty((m, n, n))
+    _jac_par(X, pv, full, J)
+    return J
 
 
 @njit(cache=True)
@@ -1080,9 +1152,12 @@ def dfdpv_batch(X: np.ndarray, pv: np.ndarray, slots: np.ndarray, full: bool) ->
     each state are found once for all slots (the memo of :func:`_stroke_rate`). Threads as
     :func:`jac_batch`.
     """
-    m, n = X.shape
-    if m >= _PAR_MIN_ROWS_CS and _threads_usable():
-        D = np.empty((m, n, slots.shape[0]))
-        _dfdpv_par(X, pv, slots, full, D)
-        return D
+    if X.shape[0] >= _PAR_MIN_ROWS_CS and _threads_usable():
+        return _batched("dfdpv", _dfdpv_serial, _dfdpv_threaded, X, pv, slots, full)
     return _dfdpv_serial(X, pv, slots, full)
+
+
+def _dfdpv_threaded(X, pv, slots, full):
+    D = np.empty((X.shape[0], X.shape[1], slots.shape[0]))
+    _dfdpv_par(X, pv, slots, full, D)
+    return D

@@ -127,3 +127,30 @@ def test_forked_child_uses_the_serial_path() -> None:
     assert proc.exitcode == 0
     assert forked and not _k._FORKED[0]
     np.testing.assert_array_equal(J, ref)
+
+
+def test_path_chooser_follows_the_measured_times() -> None:
+    """The faster path by running average; the other one re-measured once per interval."""
+    c = _k._PathChooser()
+    w, dt = _k._EMA_WEIGHT, _k._PROBE_INTERVAL
+    assert c.threaded(0.0)  # the threaded path is measured first
+    c.record(True, 2.0e-6, 0.0)
+    assert not c.threaded(0.0)  # then the serial one
+    c.record(False, 1.0e-6, 0.0)
+    assert not c.threaded(0.5 * dt)  # serial is faster
+    c.record(False, 1.0e-6, 0.5 * dt)
+    assert c.threaded(1.5 * dt)  # the threaded path was last run 1.5 intervals ago: probe
+    c.record(True, 0.5e-6, 1.5 * dt)
+    assert c.per_row[1] == pytest.approx(2.0e-6 + w * (0.5e-6 - 2.0e-6), rel=1e-15)
+    assert not c.threaded(1.6 * dt)  # its average (1.625 us) is still above 1 us
+    # the machine became idle: from now on a call every dt/4, threaded at 0.5 us per row
+    chosen = []
+    for k in range(40):
+        now = (2.0 + 0.25 * k) * dt
+        use = c.threaded(now)
+        c.record(use, 0.5e-6 if use else 1.0e-6, now)
+        chosen.append(use)
+    assert c.per_row[1] < c.per_row[0]
+    # threaded from the third probe on (average 0.975 us); then serial once per interval:
+    # every 5th call (4 calls span exactly dt, a probe needs more than dt)
+    assert chosen[-20:].count(False) == 4
