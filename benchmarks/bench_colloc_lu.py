@@ -13,8 +13,9 @@ computes: HB1 at V0 = 77 m/s, ntst = ``MAP_CYCLE_NTST``, ncol 4, n = 12):
    (``Collocation.factor``, :class:`continuation._colloc.CondensedLU`); minimum over
    ``R`` repeats; and the agreement of the two solutions (relative max-norm);
 2. end to end: the family recomputed with the corrector's factorisation taken from each
-   path (``_Solver._assemble`` patched), wall time (minimum over ``R`` runs), orbits, end
-   theta, and the largest relative period difference on the common orbits.
+   path (``_Solver._assemble`` patched to call ``Collocation.factor``), wall time and time in
+   those assemblies (of the fastest of ``R`` runs), orbits, end theta, and the largest
+   relative period difference on the common orbits.
 """
 
 from __future__ import annotations
@@ -134,36 +135,45 @@ def per_matrix(prob, branch, repeat: int) -> None:
 
 def family(prob, hb, args, kwargs, repeat: int) -> None:
     original = cyc._Solver._assemble
+    spent = {"superlu": 0.0, "condensed": 0.0}
 
-    def condensed(self, col, u, dXref, row, F, exact=True):
-        lu, Jx = col.factor(u, dXref, row, self.counter, F, exact_fp=exact, method="condensed")
-        self.counter["lu_factorizations"] += 1
-        return lu, Jx
+    def timed(name):
+        def assemble(self, col, u, dXref, row, F, exact=True):
+            t0 = time.perf_counter()
+            lu, Jx = col.factor(u, dXref, row, self.counter, F, exact_fp=exact, method=name)
+            spent[name] += time.perf_counter() - t0
+            self.counter["lu_factorizations"] += 1
+            return lu, Jx
+
+        return assemble
 
     results = {}
     try:
         for _ in range(repeat):
-            for name, assemble in (("superlu", original), ("condensed", condensed)):
-                cyc._Solver._assemble = assemble
+            for name in ("superlu", "condensed"):
+                cyc._Solver._assemble = timed(name)
+                spent[name] = 0.0
                 t0 = time.perf_counter()
                 br = cyc.continue_cycles(prob, hb, *args, **kwargs)
                 wall = time.perf_counter() - t0
                 if name not in results or wall < results[name][0]:
-                    results[name] = (wall, br)
+                    results[name] = (wall, br, spent[name])
     finally:
         cyc._Solver._assemble = original
-    (w_old, b_old), (w_new, b_new) = results["superlu"], results["condensed"]
+    (w_old, b_old, a_old), (w_new, b_new, a_new) = results["superlu"], results["condensed"]
     m = min(len(b_old.period), len(b_new.period))
     dT = np.max(np.abs(b_new.period[:m] - b_old.period[:m]) / b_old.period[:m])
-    for name, (w, br) in results.items():
+    for name, (w, br, a) in results.items():
+        n_lu = br.counters.get("lu_factorizations")
         print(
             f"family {name:9s}: {w:.2f} s, {len(br.period)} orbits, end theta "
-            f"{br.param_values[-1]:.5f}, status {br.status}, LUs "
-            f"{br.counters.get('lu_factorizations')}, fallbacks "
-            f"{br.counters.get('lu_fallbacks', 0)}"
+            f"{br.param_values[-1]:.5f}, status {br.status}, LUs {n_lu}, fallbacks "
+            f"{br.counters.get('lu_fallbacks', 0)}; in the corrector's assemblies (field "
+            f"Jacobians included) {a:.2f} s = {1e3 * a / n_lu:.2f} ms each"
         )
     print(
-        f"family: {w_old:.2f} -> {w_new:.2f} s ({w_old / w_new:.2f}x); end theta difference "
+        f"family: {w_old:.2f} -> {w_new:.2f} s ({w_old / w_new:.2f}x); assemblies {a_old:.2f} -> "
+        f"{a_new:.2f} s; end theta difference "
         f"{abs(b_new.param_values[-1] - b_old.param_values[-1]):.1e}; max relative period "
         f"difference on the first {m} orbits {dT:.1e}"
     )

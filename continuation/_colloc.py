@@ -501,74 +501,86 @@ class ReorderedLU:
 _CONDENSED_PIVOT_TOL = 1e-10
 
 
-def _inv_upper(U: np.ndarray) -> np.ndarray:
-    """Inverses of a stack of nonsingular upper-triangular matrices ``(K, s, s)``.
+def _invert_upper(U: np.ndarray) -> None:
+    """Invert a stack of nonsingular upper-triangular matrices ``(K, s, s)`` in place.
 
     Recursive 2 x 2 blocking, ``[[A, B], [0, C]]^-1 = [[A^-1, -A^-1 B C^-1], [0, C^-1]]``
-    (LAPACK's ``trtri`` recursion; both halves of an even size in one call), down to
-    row-by-row back substitution over the whole stack for ``s <= 18``: batched products and
-    elementwise work, where numpy's batched ``inv`` (an LU per matrix) costs about 5x more
-    for the 36 x 36 factors of 4 points in 12 states.
+    (LAPACK's ``trtri`` recursion; the two halves of an even size stacked into one call),
+    down to row-by-row back substitution over the whole stack for ``s <= 9`` (bottom row
+    first: row ``i`` of the inverse needs row ``i`` of ``U`` and the rows of the inverse
+    below it, so it can overwrite ``U``). The entries below the diagonal must be zero (they
+    stay zero). Batched products and elementwise work, where numpy's batched ``inv`` (an LU
+    per matrix) costs about 5x more for the 36 x 36 factors of 4 points in 12 states.
     """
     K, s, _ = U.shape
-    if s <= 18:
-        X = np.zeros_like(U)
-        d = 1.0 / np.diagonal(U, axis1=1, axis2=2)
-        X[:, s - 1, s - 1] = d[:, s - 1]
+    if s <= 9:
+        diag = np.arange(s)
+        d = 1.0 / U[:, diag, diag]  # a copy: the diagonal is overwritten below
+        U[:, s - 1, s - 1] = d[:, s - 1]
         for i in range(s - 2, -1, -1):
             # row i of U X = I: X[i, j] = -sum_{m > i} U[i, m] X[m, j] / U[i, i] for j > i
-            rest = np.einsum("km,kmj->kj", U[:, i, i + 1 :], X[:, i + 1 :, i + 1 :])
-            X[:, i, i + 1 :] = -rest * d[:, i, None]
-            X[:, i, i] = d[:, i]
-        return X
+            rest = np.einsum("km,kmj->kj", U[:, i, i + 1 :], U[:, i + 1 :, i + 1 :])
+            rest *= -d[:, i, None]
+            U[:, i, i + 1 :] = rest
+            U[:, i, i] = d[:, i]
+        return
     a = s // 2
     if 2 * a == s:
-        both = _inv_upper(np.concatenate([U[:, :a, :a], U[:, a:, a:]]))
-        Ai, Ci = both[:K], both[K:]
+        both = np.concatenate([U[:, :a, :a], U[:, a:, a:]])
+        _invert_upper(both)
+        U[:, :a, :a] = both[:K]
+        U[:, a:, a:] = both[K:]
     else:
-        Ai, Ci = _inv_upper(U[:, :a, :a]), _inv_upper(U[:, a:, a:])
-    out = np.zeros_like(U)
-    out[:, :a, :a] = Ai
-    out[:, a:, a:] = Ci
-    out[:, :a, a:] = -(Ai @ U[:, :a, a:]) @ Ci
-    return out
+        _invert_upper(U[:, :a, :a])
+        _invert_upper(U[:, a:, a:])
+    U[:, :a, a:] = -(U[:, :a, :a] @ U[:, :a, a:]) @ U[:, a:, a:]
 
 
 def _householder(local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """QR of a stack of tall matrices ``(K, p, q)`` as ``(V, M1, R^-1)``; None if singular.
+    """QR of a stack of tall matrices ``(K, p, q)`` as ``(V^T, T^T, R^-1)``; None if singular.
 
-    ``Q^T local = [R; 0]`` with ``Q^T x = x - V (M1 x)`` (compact WY form ``Q = I - V T V^T``,
-    ``M1 = T^T V^T``): one batched LAPACK ``geqrf`` (numpy's ``mode="raw"``), then ``T`` from
+    ``Q^T local = [R; 0]`` with ``Q^T x = x - V (T^T (V^T x))`` (compact WY form
+    ``Q = I - V T V^T``): one batched LAPACK ``geqrf`` (numpy's ``mode="raw"``), then ``T`` from
     Puglisi's identity ``T^-1 = triu(V^T V, 1) + diag(1 / tau)`` (``tau = 2 / |v|^2``), so that
-    applying ``Q^T`` is two thin matrix products and ``Q`` is never formed (``orgqr``, numpy's
-    ``mode="complete"``, costs 3x the factorisation here). ``None`` when ``R`` is
-    numerically singular (:data:`_CONDENSED_PIVOT_TOL`) or not finite.
+    applying ``Q^T`` is three thin matrix products and ``Q`` is never formed (``orgqr``,
+    numpy's ``mode="complete"``, costs 3x the factorisation here). ``T^T`` and ``R^-1`` are
+    returned with zeros outside their triangles. ``None`` when ``R`` is numerically singular
+    (:data:`_CONDENSED_PIVOT_TOL`) or not finite.
     """
     K, _, q = local.shape
-    h, tau = np.linalg.qr(local, mode="raw")
-    a = h.transpose(0, 2, 1)  # geqrf's output: R on and above the diagonal, reflectors below
-    R = np.triu(a[:, :q, :])
-    d = np.abs(np.diagonal(R, axis1=1, axis2=2))
+    h, tau = np.linalg.qr(local, mode="raw")  # h[k, i] = column i of geqrf's output
+    diag = np.arange(q)
+    d = np.abs(h[:, diag, diag])  # |diag(R)|
     if not np.all(np.isfinite(d)) or np.any(
         np.min(d, axis=1) <= _CONDENSED_PIVOT_TOL * np.max(d, axis=1)
     ):
         return None
-    V = np.tril(a, -1)
-    diag = np.arange(q)
-    V[:, diag, diag] = 1.0
+    # U = [T^-1; R], inverted in one pass
+    U = np.empty((2 * K, q, q))
+    U[K:] = h[:, :, :q].transpose(0, 2, 1)  # R on and above the diagonal
+    VT = h
+    VT *= _upper_mask(q, VT.shape[2], 1)  # row i: reflector i (unit entry i, zero before)
+    VT[:, diag, diag] = 1.0
+    np.matmul(VT, VT.transpose(0, 2, 1), out=U[:K])
+    U *= _upper_mask(q, q, 0)  # R's reflectors and V^T V's lower half out
     # tau = 0 (a column already zero below the diagonal): LAPACK's reflector is the identity,
     # for which the identity for T^-1 fails; the reflection v = e_i, tau = 2 (a sign flip of
     # row i, which later reflectors do not touch) serves instead, with row i of R negated
     skip = tau == 0.0
     if np.any(skip):
         tau = np.where(skip, 2.0, tau)
-        R[skip] = -R[skip]
-    VT = np.ascontiguousarray(V.transpose(0, 2, 1))
-    Tinv = np.triu(VT @ V, 1)
-    Tinv[:, diag, diag] = 1.0 / tau
-    inverses = _inv_upper(np.concatenate([Tinv, R]))  # both in one recursion
-    M1 = inverses[:K].transpose(0, 2, 1) @ VT
-    return V, M1, inverses[K:]
+        U[K:][skip] = -U[K:][skip]
+    U[:K, diag, diag] = 1.0 / tau
+    _invert_upper(U)
+    return VT, U[:K].transpose(0, 2, 1), U[K:]
+
+
+@lru_cache(maxsize=16)
+def _upper_mask(q: int, p: int, k: int) -> np.ndarray:
+    """``1.0`` on and above diagonal ``k`` of a ``q x p`` matrix, ``0.0`` below (read-only)."""
+    mask = np.triu(np.ones((q, p)), k)
+    mask.setflags(write=False)
+    return mask
 
 
 class CondensedLU:
@@ -598,7 +610,7 @@ class CondensedLU:
     """
 
     def __init__(self, factors: tuple | None, reduced: SuperLU | ReorderedLU, ntst, ncol, n):
-        self._factors = factors  # (V, M1, [P R^-1; R^-1], H) of step 1, None for ncol = 1
+        self._factors = factors  # (V^T, T^T, P R^-1, R^-1, H) of step 1, None for ncol = 1
         self._reduced = reduced
         self._ntst, self._ncol, self._n = ntst, ncol, n
         self._size = (ntst * ncol + 1) * n + 2
@@ -638,8 +650,10 @@ class CondensedLU:
             qr = _householder(G[:, :, n:p])
             if qr is None:
                 return None
-            V, M1, Rinv = qr
-            rotated = outer - V @ (M1 @ outer)  # Q^T outer
+            VT, TT, Rinv = qr
+            V = VT.transpose(0, 2, 1)
+            rotated = outer
+            rotated -= V @ (TT @ (VT @ outer))  # Q^T outer, in place
             H = Rinv @ rotated[:, :q]  # interiors z = R^-1 (Q1^T b) - H y
             # the dense rows' coefficients on the interiors, P (nt, 2, q): P z = P R^-1 Q1^T b
             # - P H y, so they gain -P H on the outer unknowns y = (left, right, T, lam)
@@ -649,7 +663,7 @@ class CondensedLU:
             Pn[:, :-1] -= PH[:, :, :n].transpose(1, 0, 2)
             Pn[:, 1:] -= PH[:, :, n : 2 * n].transpose(1, 0, 2)
             Pe -= PH[:, :, 2 * n :].sum(axis=0)
-            factors = (V, M1, np.concatenate([PR, Rinv], axis=1), H)
+            factors = (VT, TT, PR, Rinv, H)
             B = rotated[:, q:]  # (nt, n, 2n + 2): the condensed blocks
         else:
             B = outer
@@ -681,11 +695,11 @@ class CondensedLU:
         r = b2[:ncoll].reshape(nt, nc * n, k)
         dense_rhs = b2[ncoll + n :]
         if self._factors is not None:
-            V, M1, PR_Rinv, H = self._factors
-            t = r - V @ (M1 @ r)  # Q^T b per interval
+            VT, TT, PR, Rinv, H = self._factors
+            t = r - VT.transpose(0, 2, 1) @ (TT @ (VT @ r))  # Q^T b per interval
             q = nc * n - n
-            c = PR_Rinv @ t[:, :q]
-            dense_rhs = dense_rhs - c[:, :2].sum(axis=0)
+            tq = t[:, :q]
+            dense_rhs = dense_rhs - (PR @ tq).sum(axis=0)
             r = t[:, q:]
         y = self._reduced.solve(np.concatenate([r.reshape(nt * n, k), b2[ncoll:-2], dense_rhs]))
         nodes = y[: (nt + 1) * n].reshape(nt + 1, n, k)
@@ -695,7 +709,7 @@ class CondensedLU:
         Y = np.concatenate([nodes[:-1], nodes[1:], np.broadcast_to(e, (nt, 2, k))], axis=1)
         X = np.empty((nt, nc, n, k))
         X[:, 0] = nodes[:-1]
-        X[:, 1:] = (c[:, 2:] - H @ Y).reshape(nt, nc - 1, n, k)
+        X[:, 1:] = (Rinv @ tq - H @ Y).reshape(nt, nc - 1, n, k)
         x = np.concatenate([X.reshape(ncoll, k), nodes[-1], e])
         return x.reshape(b.shape)
 

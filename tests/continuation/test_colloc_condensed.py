@@ -16,7 +16,7 @@ from test_cycles import hopf_point, quintic_hopf
 
 import continuation._colloc as colloc
 from continuation import Settings, Status, continue_cycles
-from continuation._colloc import Collocation, CondensedLU, _householder, _inv_upper
+from continuation._colloc import Collocation, CondensedLU, _householder, _invert_upper
 from continuation._cycles import _Solver
 
 PROBLEMS = {
@@ -118,9 +118,9 @@ def test_householder_factors_and_triangular_inverse() -> None:
     local = rng.standard_normal((5, 30, 22))
     local[2, 1:, 0] = 0.0  # a column already reduced: LAPACK's tau = 0 (identity reflector)
     local[3] = np.triu(local[3]) + 5.0 * np.eye(30, 22)  # every column reduced (and cond ~ 10)
-    V, M1, Rinv = _householder(local)
+    VT, TT, Rinv = _householder(local.copy())
     eye = np.eye(30)
-    QT = eye - V @ M1
+    QT = eye - VT.transpose(0, 2, 1) @ TT @ VT
     np.testing.assert_allclose(
         QT @ QT.transpose(0, 2, 1), np.broadcast_to(eye, QT.shape), atol=1e-14
     )
@@ -131,10 +131,14 @@ def test_householder_factors_and_triangular_inverse() -> None:
     np.testing.assert_allclose(Rinv @ R, np.broadcast_to(np.eye(22), R.shape), atol=1e-12)
     for s in (1, 2, 7, 18, 19, 36, 37):
         U = np.triu(rng.standard_normal((4, s, s))) + 4.0 * np.eye(s)
-        np.testing.assert_allclose(_inv_upper(U), np.linalg.inv(U), rtol=0, atol=1e-13)
+        inverse = np.linalg.inv(U)
+        _invert_upper(U)
+        np.testing.assert_allclose(U, inverse, rtol=0, atol=1e-13)
     singular = local.copy()
     singular[1, :, 5] = singular[1, :, 3]  # dependent columns: a zero diagonal entry of R
     assert _householder(singular) is None
+    np.testing.assert_array_equal(np.triu(TT, 1), 0.0)  # T^T: lower triangular
+    np.testing.assert_array_equal(np.tril(Rinv, -1), 0.0)
 
 
 def _family(monkeypatch, method: str):
