@@ -303,6 +303,24 @@ def _eval_poly(
     return np.einsum("pl,pln->pn", B, nodes[idx])
 
 
+def _diagonal_poly(
+    mesh: np.ndarray, nodes: np.ndarray, ncol: int, tau: np.ndarray, derivative: int = 0
+) -> np.ndarray:
+    """State ``i`` of the piecewise polynomial (or a derivative) at its own ``tau[i]``, ``(n,)``.
+
+    The diagonal of ``_eval_poly(mesh, nodes, ncol, tau, derivative)`` without the other
+    ``n * (n - 1)`` values (the extremum search needs each state only at its own time).
+    """
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    ntst = mesh.size - 1
+    h = np.diff(mesh)
+    j = np.clip(np.searchsorted(mesh, tau, side="right") - 1, 0, ntst - 1)
+    z = (tau - mesh[j]) / h[j]
+    B = lagrange_values(ncol, z, derivative) / h[j][:, None] ** derivative  # (n, ncol+1)
+    idx = j[:, None] * ncol + np.arange(ncol + 1)[None, :]
+    return np.sum(B * nodes[idx, np.arange(tau.size)[:, None]], axis=1)
+
+
 def _extremes(mesh: np.ndarray, nodes: np.ndarray, ncol: int) -> tuple[np.ndarray, np.ndarray]:
     """Per-state minima and maxima of a collocated orbit (samples, then Newton on x' = 0)."""
     m = 8 * (mesh.size - 1) * ncol
@@ -316,18 +334,21 @@ def _extremes(mesh: np.ndarray, nodes: np.ndarray, ncol: int) -> tuple[np.ndarra
         t = tau[k].copy()
         lo_t, hi_t = t - 1.0 / m, t + 1.0 / m
         # Newton on the derivative of every state at once, kept inside the sample bracket
-        # (the bracket may straddle tau = 0 = 1: evaluate modulo 1).
+        # (the bracket may straddle tau = 0 = 1: evaluate modulo 1). It converges
+        # quadratically to a round-off floor of ~1e-13 in tau (x' is a difference of node
+        # values over h), where a smaller tolerance would only spin; an error d in tau
+        # changes the extremum by x'' d^2 / 2, far below round-off at d = 1e-11.
         for _ in range(20):
             tm = np.mod(t, 1.0)
-            d1 = _eval_poly(mesh, nodes, ncol, tm, 1)[np.arange(n), np.arange(n)]
-            d2 = _eval_poly(mesh, nodes, ncol, tm, 2)[np.arange(n), np.arange(n)]
+            d1 = _diagonal_poly(mesh, nodes, ncol, tm, 1)
+            d2 = _diagonal_poly(mesh, nodes, ncol, tm, 2)
             step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
             t_new = np.clip(t - step, lo_t, hi_t)
-            done = np.max(np.abs(t_new - t)) <= 1e-15
+            done = np.max(np.abs(t_new - t)) <= 1e-11
             t = t_new
             if done:
                 break
-        vals = sign * _eval_poly(mesh, nodes, ncol, np.mod(t, 1.0))[np.arange(n), np.arange(n)]
+        vals = sign * _diagonal_poly(mesh, nodes, ncol, np.mod(t, 1.0))
         out.append(sign * np.maximum(best, vals))
     return out[0], out[1]
 
