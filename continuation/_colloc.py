@@ -375,11 +375,13 @@ class Collocation:
         Same arguments as :meth:`bordered_jacobian`; returns ``(lu, Jx)`` where ``lu.solve(b)``
         solves with that matrix (``b`` of shape ``(size,)`` or ``(size, k)``).
 
-        ``method`` (default :data:`LU_METHOD`): ``"condensed"`` eliminates the unknowns
-        block by block without forming the sparse matrix (:class:`CondensedLU`, about 4x
-        cheaper on 40 x 4 points in 12 states); ``"superlu"`` assembles the sparse matrix and
-        calls :meth:`factorize`. The condensed path falls back to SuperLU when one of its
-        local eliminations meets a (numerically) singular block, and counts it in
+        ``method`` (default :data:`LU_METHOD`): ``"condensed"`` eliminates the interval
+        interiors block by block without forming the sparse matrix and factorises the reduced
+        system (:class:`CondensedLU`); ``"superlu"`` assembles the sparse matrix and calls
+        :meth:`factorize` (the same factors as ``bordered_jacobian`` + ``factorize``). Both
+        give the same solutions to rounding (relative differences ~1e-13 on the UAV's
+        matrices). The condensed path falls back to SuperLU when one of its local
+        eliminations meets a (numerically) singular block, and counts it in
         ``counter["lu_fallbacks"]`` (the key is created at the first fallback).
         """
         method = LU_METHOD if method is None else method
@@ -607,6 +609,14 @@ class CondensedLU:
     Every operation of step 1 is orthogonal except the inverse of the triangular factor,
     whose conditioning is checked: :meth:`build` returns ``None`` when an interval block is
     numerically singular, and the caller falls back to SuperLU on the whole matrix.
+
+    Cost (``benchmarks/bench_colloc_lu.py``, the UAV's cycle family, 40 x 4 points, 12
+    states, one thread, shared machine): the factorisation without the field Jacobians is
+    about 10 % cheaper than assembling the sparse matrix and factorising it with SuperLU
+    (in the family: 3.6 vs 4.0 ms each; the 494-unknown reduced SuperLU is 0.7 ms of it,
+    the batched ``geqrf`` 0.8 ms), a solve about 10 % dearer (0.12 vs 0.11 ms); the
+    family 4 % faster. Memory traffic, not arithmetic, bounds it: a hot loop over one
+    matrix runs it in 2.8 ms.
     """
 
     def __init__(self, factors: tuple | None, reduced: SuperLU | ReorderedLU, ntst, ncol, n):
