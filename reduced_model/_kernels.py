@@ -839,9 +839,13 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
 
 
 # -- batches of states: serial row loops, and the same loops split over threads ------------
-# A batch of m rows is cut into contiguous chunks; each chunk runs the *serial* row loop with
-# its own work buffers, so a row's arithmetic is the same compiled code whichever path (and
-# thread) evaluates it, and the results are bit-for-bit those of the serial loop. The public
+# A batch of m rows is cut into interleaved chunks (chunk c: rows c, c + nch, c + 2 nch, ...:
+# the rows of a collocated orbit are its phases, and the cost per row varies along it, from
+# 22 to 36 us for a Jacobian on the map's orbits; the two contiguous halves of an orbit
+# differed by up to 7 % in cost, two interleaved sets by 1 %); each chunk runs the *serial*
+# row loop with its own work buffers, so a row's arithmetic is the same compiled code
+# whichever path (and thread) evaluates it, and the results are bit-for-bit those of the
+# serial loop. The public
 # entry points are plain Python, so that the choice can depend on run-time state:
 #
 # * batches below _PAR_MIN_* rows run serially. A 1-row call (the time integrators call the
@@ -881,43 +885,62 @@ def _threads_usable() -> bool:
     return not _FORKED[0] and numba.get_num_threads() > 1
 
 
-_PROBE_INTERVAL = 1.0  # [s] wall time between re-measurements of the path not in use
+_PROBE_INTERVAL = 0.5  # [s] shortest wall time between probes of the path not in use
+_MAX_PROBE_INTERVAL = 8.0  # [s] longest
 _EMA_WEIGHT = 0.25  # weight of a new measurement in the running time per row
 
 
 class _PathChooser:
     """Serial or threaded loop for one kernel, from the measured wall time per row of each.
 
-    Both paths give the same bits, so the choice only affects speed. Each path's time per row
-    is a running (exponential) average; the faster path is used, and the other one is run
-    once more whenever it has not been measured for ``_PROBE_INTERVAL`` seconds, so a change
-    of load (another process taking or releasing the second core) is followed within about
-    a second. The threaded path is measured first. ``now`` is ``time.perf_counter()``.
+    Both paths give the same bits, so the choice only affects speed. The path with the lower
+    time per row is used; the other one is run once more ("probed") when it has not run for
+    ``interval`` seconds, so a change of load (another process taking or releasing the second
+    core) is followed. A probe that confirms the choice doubles the interval (up to
+    ``_MAX_PROBE_INTERVAL``: under a steady load a losing threaded probe, which can cost ~20
+    serial calls, stays rare); one that changes it resets the interval to
+    ``_PROBE_INTERVAL``. A measurement replaces an estimate older than ``_PROBE_INTERVAL``
+    (stale: the load may have changed; the first threaded call also starts the pool) and is
+    averaged (weight ``_EMA_WEIGHT``) into a recent one. The threaded path is measured first.
+    ``now`` is ``time.perf_counter()``.
     """
 
-    __slots__ = ("last", "per_row")
+    __slots__ = ("interval", "last", "per_row")
 
     def __init__(self) -> None:
         self.per_row = [math.nan, math.nan]  # [s per row] serial, threaded
         self.last = [-math.inf, -math.inf]  # when each path last ran
+        self.interval = _PROBE_INTERVAL
+
+    def _best(self) -> int:
+        """Index of the path in use (1: threaded); measure the unmeasured one first."""
+        serial, threaded = self.per_row
+        if math.isnan(threaded):
+            return 1
+        if math.isnan(serial):
+            return 0
+        return int(threaded < serial)
 
     def threaded(self, now: float) -> bool:
         """Whether the next call should take the threaded path."""
-        serial, threaded = self.per_row
-        if math.isnan(threaded):
-            return True
-        if math.isnan(serial):
-            return False
-        best = threaded < serial
-        other = not best
-        return other if now - self.last[other] > _PROBE_INTERVAL else best
+        best = self._best()
+        other = 1 - best
+        if not math.isnan(self.per_row[other]) and now - self.last[other] > self.interval:
+            return bool(other)
+        return bool(best)
 
     def record(self, threaded: bool, per_row: float, now: float) -> None:
         """Account one call of the given path that took ``per_row`` seconds per row."""
         i = int(threaded)
-        old = self.per_row[i]
-        self.per_row[i] = per_row if math.isnan(old) else old + _EMA_WEIGHT * (per_row - old)
+        probe = not math.isnan(self.per_row[1 - i]) and i != self._best()
+        if now - self.last[i] > _PROBE_INTERVAL:  # stale (or none): replace
+            self.per_row[i] = per_row
+        else:
+            self.per_row[i] += _EMA_WEIGHT * (per_row - self.per_row[i])
         self.last[i] = now
+        if probe:
+            won = self._best() == i
+            self.interval = _PROBE_INTERVAL if won else min(2 * self.interval, _MAX_PROBE_INTERVAL)
 
 
 _CHOOSERS = {name: _PathChooser() for name in ("rhs", "aux", "jac", "dfdpv")}
@@ -935,12 +958,6 @@ def _batched(name: str, serial, threaded, X: np.ndarray, *args) -> np.ndarray:
 
 
 @njit(cache=True)
-def _chunk(c, nch, m):
-    """Rows ``[lo, hi)`` of chunk ``c`` of ``nch`` near-equal contiguous chunks of ``m`` rows."""
-    return c * m // nch, (c + 1) * m // nch
-
-
-@njit(cache=True)
 def _n_chunks(m):
     """Chunks for ``m`` rows: at most ``_MAX_CHUNKS``, each allocating its buffers once.
 
@@ -951,9 +968,9 @@ def _n_chunks(m):
 
 
 @njit(cache=True)
-def _rhs_rows(X, pv, full, out, lo, hi):
+def _rhs_rows(X, pv, full, out, first, step):
     aux = np.empty(N_AUX)
-    for i in range(lo, hi):
+    for i in range(first, X.shape[0], step):
         _eval(X[i], pv, out[i], aux, full)
 
 
@@ -962,15 +979,14 @@ def _rhs_par(X, pv, full, out):
     m = X.shape[0]
     nch = _n_chunks(m)
     for c in prange(nch):
-        lo, hi = _chunk(c, nch, m)
-        _rhs_rows(X, pv, full, out, lo, hi)
+        _rhs_rows(X, pv, full, out, c, nch)
 
 
 @njit(cache=True)
 def _rhs_serial(X, pv, full):
     m, n = X.shape
     out = np.empty((m, n))
-    _rhs_rows(X, pv, full, out, 0, m)
+    _rhs_rows(X, pv, full, out, 0, 1)
     return out
 
 
@@ -993,9 +1009,9 @@ def _rhs_threaded(X, pv, full):
 
 
 @njit(cache=True)
-def _aux_rows(X, pv, full, aux, lo, hi):
+def _aux_rows(X, pv, full, aux, first, step):
     out = np.empty(X.shape[1])
-    for i in range(lo, hi):
+    for i in range(first, X.shape[0], step):
         _eval(X[i], pv, out, aux[i], full)
 
 
@@ -1004,15 +1020,14 @@ def _aux_par(X, pv, full, aux):
     m = X.shape[0]
     nch = _n_chunks(m)
     for c in prange(nch):
-        lo, hi = _chunk(c, nch, m)
-        _aux_rows(X, pv, full, aux, lo, hi)
+        _aux_rows(X, pv, full, aux, c, nch)
 
 
 @njit(cache=True)
 def _aux_serial(X, pv, full):
     m = X.shape[0]
     aux = np.empty((m, N_AUX))
-    _aux_rows(X, pv, full, aux, 0, m)
+    _aux_rows(X, pv, full, aux, 0, 1)
     return aux
 
 
@@ -1034,13 +1049,13 @@ _H = 1e-20
 
 
 @njit(cache=True)
-def _jac_rows(X, pv, full, J, lo, hi):
+def _jac_rows(X, pv, full, J, first, step):
     n = X.shape[1]
     xc = np.empty(n, dtype=np.complex128)
     outc = np.empty(n, dtype=np.complex128)
     aux = np.empty(N_AUX, dtype=np.complex128)
     memo = np.empty(6)
-    for i in range(lo, hi):
+    for i in range(first, X.shape[0], step):
         for j in range(n):
             for k in range(n):
                 xc[k] = X[i, k]
@@ -1055,15 +1070,14 @@ def _jac_par(X, pv, full, J):
     m = X.shape[0]
     nch = _n_chunks(m)
     for c in prange(nch):
-        lo, hi = _chunk(c, nch, m)
-        _jac_rows(X, pv, full, J, lo, hi)
+        _jac_rows(X, pv, full, J, c, nch)
 
 
 @njit(cache=True)
 def _jac_serial(X, pv, full):
     m, n = X.shape
     J = np.empty((m, n, n))
-    _jac_rows(X, pv, full, J, 0, m)
+    _jac_rows(X, pv, full, J, 0, 1)
     return J
 
 
@@ -1108,14 +1122,14 @@ def dfdpv(x, pv, slots, full):
 
 
 @njit(cache=True)
-def _dfdpv_rows(X, pv, slots, full, D, lo, hi):
+def _dfdpv_rows(X, pv, slots, full, D, first, step):
     n = X.shape[1]
     xc = np.empty(n, dtype=np.complex128)
     pc = pv.astype(np.complex128)
     outc = np.empty(n, dtype=np.complex128)
     aux = np.empty(N_AUX, dtype=np.complex128)
     memo = np.empty(6)
-    for i in range(lo, hi):
+    for i in range(first, X.shape[0], step):
         for k in range(n):
             xc[k] = X[i, k]
         for jj in range(slots.shape[0]):
@@ -1132,15 +1146,14 @@ def _dfdpv_par(X, pv, slots, full, D):
     m = X.shape[0]
     nch = _n_chunks(m)
     for c in prange(nch):
-        lo, hi = _chunk(c, nch, m)
-        _dfdpv_rows(X, pv, slots, full, D, lo, hi)
+        _dfdpv_rows(X, pv, slots, full, D, c, nch)
 
 
 @njit(cache=True)
 def _dfdpv_serial(X, pv, slots, full):
     m, n = X.shape
     D = np.empty((m, n, slots.shape[0]))
-    _dfdpv_rows(X, pv, slots, full, D, 0, m)
+    _dfdpv_rows(X, pv, slots, full, D, 0, 1)
     return D
 
 

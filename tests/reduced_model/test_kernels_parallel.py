@@ -130,27 +130,42 @@ def test_forked_child_uses_the_serial_path() -> None:
 
 
 def test_path_chooser_follows_the_measured_times() -> None:
-    """The faster path by running average; the other one re-measured once per interval."""
+    """The faster path; the other probed, less often while probes lose; stale estimates
+    replaced, recent ones averaged."""
     c = _k._PathChooser()
     w, dt = _k._EMA_WEIGHT, _k._PROBE_INTERVAL
     assert c.threaded(0.0)  # the threaded path is measured first
-    c.record(True, 2.0e-6, 0.0)
+    c.record(True, 9.0e-6, 0.0)  # (its first call also started the pool)
     assert not c.threaded(0.0)  # then the serial one
     c.record(False, 1.0e-6, 0.0)
     assert not c.threaded(0.5 * dt)  # serial is faster
-    c.record(False, 1.0e-6, 0.5 * dt)
-    assert c.threaded(1.5 * dt)  # the threaded path was last run 1.5 intervals ago: probe
-    c.record(True, 0.5e-6, 1.5 * dt)
-    assert c.per_row[1] == pytest.approx(2.0e-6 + w * (0.5e-6 - 2.0e-6), rel=1e-15)
-    assert not c.threaded(1.6 * dt)  # its average (1.625 us) is still above 1 us
-    # the machine became idle: from now on a call every dt/4, threaded at 0.5 us per row
+    c.record(False, 1.2e-6, 0.5 * dt)  # a recent estimate is averaged
+    assert c.per_row[0] == pytest.approx(1.0e-6 + w * 0.2e-6, rel=1e-12)
+    assert c.threaded(1.5 * dt)  # threaded last ran 1.5 intervals ago: probe it
+    c.record(True, 0.5e-6, 1.5 * dt)  # a stale estimate is replaced: threaded wins
+    assert c.per_row[1] == 0.5e-6 and c.interval == dt
+    # the machine is idle now: a call every dt/4, threaded 0.5 us per row, serial 1 us
     chosen = []
     for k in range(40):
-        now = (2.0 + 0.25 * k) * dt
+        now = (1.75 + 0.25 * k) * dt
         use = c.threaded(now)
         c.record(use, 0.5e-6 if use else 1.0e-6, now)
         chosen.append(use)
-    assert c.per_row[1] < c.per_row[0]
-    # threaded from the third probe on (average 0.975 us); then serial once per interval:
-    # every 5th call (4 calls span exactly dt, a probe needs more than dt)
-    assert chosen[-20:].count(False) == 4
+    # serial probes once it is more than the interval old, each losing one doubles the
+    # interval: at 1.75 dt (age 1.25 dt > dt), 4.0 dt (> 2 dt later), 8.25 dt (> 4 dt later)
+    assert [k for k, use in enumerate(chosen) if not use] == [0, 9, 26]
+    assert c.interval == 8.0 * dt
+    # another process takes the second core: threaded now 4 us per row
+    now, slow = 11.5 * dt, 0
+    for _ in range(6):
+        now += 0.05 * dt
+        use = c.threaded(now)
+        c.record(use, 4.0e-6 if use else 1.0e-6, now)
+        slow += use
+    # one slow call lifts the average to 0.5 + w 3.5 = 1.375 us > 1 us: back to serial
+    assert slow == 1 and c.per_row[1] == pytest.approx(0.5e-6 + w * 3.5e-6, rel=1e-12)
+    assert not c.threaded(now + 0.05 * dt)
+    # the next threaded probe waits for the current interval (that call was not a probe)
+    assert not c.threaded(11.55 * dt + 7.9 * dt) and c.threaded(11.55 * dt + 8.1 * dt)
+    c.record(True, 4.0e-6, 19.7 * dt)  # a losing probe (stale: replaced) doubles it
+    assert c.interval == _k._MAX_PROBE_INTERVAL and not c.threaded(19.7 * dt + 15.9 * dt)
