@@ -851,7 +851,8 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
 # * batches below _PAR_MIN_* rows run serially. A 1-row call (the time integrators call the
 #   right-hand side one state at a time, and the brute-force map runs such simulations in
 #   several processes at once) never touches the thread pool: no launch overhead, no
-#   oversubscription. The Python test costs ~0.1 us per call (2.3 us for the kernel alone).
+#   oversubscription. The Python test costs ~0.17 us per call (2.0 us for the kernel alone;
+#   not measurable in a 100 s simulate run, 0.59 s either way).
 # * numba's thread count (``numba.set_num_threads`` / NUMBA_NUM_THREADS) is honoured: with
 #   one thread everything runs serially, without the pool.
 # * in a process created by fork() the serial path is always taken: numba's ``omp`` layer
@@ -864,9 +865,12 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
 #   development machine (omp layer): the 4058 160-row rhs batches of the map's cycle family
 #   took 17.5 s instead of 0.8 s, its jac batches 6.7 s instead of 3.0 s.
 #
-# Break-even on the 2-core development machine (omp layer): a launch costs ~1-2 us while the
-# pool's threads are awake, tens of us when they sleep; a row costs ~2.5 us (rhs, aux) and
-# ~35 us (jac; dfdpv with a few slots).
+# Costs on the 2-core development machine (omp layer, idle): a launch costs ~1-2 us while
+# the pool's threads still spin after a previous parallel call, ~0.1-1 ms once they sleep (a
+# virtual machine's wake-up); a row ~1.7 us (rhs, aux), ~5 us (dfdpv, 3 slots), ~24 us (jac).
+# Back-to-back 160-row calls run ~1.9-2x faster threaded; inside the map's cycle family,
+# where calls are ms apart, the chooser ran the jac batches threaded (13-17 us per row) and
+# most rhs batches serially.
 _PAR_MIN_ROWS = 32
 _PAR_MIN_ROWS_CS = 4  # complex-step kernels (jac, dfdpv): ~12x the work per row
 _MAX_CHUNKS = 16
