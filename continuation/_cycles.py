@@ -135,7 +135,9 @@ class CycleBranch:
         ``nfev`` and ``njev`` (point evaluations of ``f`` and of ``∂f/∂x``), ``newton_iterations``,
         ``lu_factorizations``, ``rejected_steps``, ``mesh_adaptations``, ``mesh_reverts``
         (adaptations undone because the corrector failed from the orbit moved to the new
-        mesh), ``floquet_sweeps``, ``wall_time`` (s).
+        mesh), ``floquet_sweeps``, ``lu_fallbacks`` (factorisations that left the condensed
+        elimination for SuperLU on a singular interval block, see
+        :meth:`~continuation._colloc.Collocation.factor`), ``wall_time`` (s).
     """
 
     p: np.ndarray
@@ -479,8 +481,7 @@ class _Solver:
         self.counter = counter
 
     def _assemble(self, col: Collocation, u, dXref, row, F, exact=True) -> tuple[Any, Any]:
-        M, Jx = col.bordered_jacobian(u, dXref, row, self.counter, F, exact_fp=exact)
-        lu = col.factorize(M)
+        lu, Jx = col.factor(u, dXref, row, self.counter, F, exact_fp=exact)
         self.counter["lu_factorizations"] += 1
         return lu, Jx
 
@@ -780,6 +781,7 @@ def continue_cycles(
         "mesh_adaptations": 0,
         "mesh_reverts": 0,
         "floquet_sweeps": 0,
+        "lu_fallbacks": 0,
     }
     st = settings
     solver = _Solver(st, counter)
@@ -1093,8 +1095,8 @@ def _land(solver, prev: _Point, new: _Point, end, multipliers, counts_of) -> _Po
         return None
     u = res[0]
     # tangent oriented like the previous one: solve with the arclength row instead
-    M, Jx = col.bordered_jacobian(u, _dXref(col, prev.u), col.weights * prev.v, solver.counter)
-    v = _tangent(col.factorize(M), col, prev.v)
+    lu, Jx = col.factor(u, _dXref(col, prev.u), col.weights * prev.v, solver.counter)
+    v = _tangent(lu, col, prev.v)
     solver.counter["lu_factorizations"] += 1
     mu = multipliers(col, u, Jx)
     s = prev.s + float(np.sum(col.weights * prev.v * (u - prev.u)))

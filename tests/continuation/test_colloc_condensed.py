@@ -17,7 +17,6 @@ from test_cycles import hopf_point, quintic_hopf
 import continuation._colloc as colloc
 from continuation import Settings, Status, continue_cycles
 from continuation._colloc import Collocation, CondensedLU, _householder, _invert_upper
-from continuation._cycles import _Solver
 
 PROBLEMS = {
     "hopf2": lambda: hopf_normal_form(0.1, 1.0, -1.0),
@@ -143,14 +142,8 @@ def test_householder_factors_and_triangular_inverse() -> None:
 
 def _family(monkeypatch, method: str):
     """The quintic Hopf family through its fold of cycles, factorised by ``method``."""
+    # the engine's corrector factorises through Collocation.factor, which reads LU_METHOD
     monkeypatch.setattr(colloc, "LU_METHOD", method)
-
-    def assemble(self, col, u, dXref, row, F, exact=True):
-        lu, Jx = col.factor(u, dXref, row, self.counter, F, exact_fp=exact)
-        self.counter["lu_factorizations"] += 1
-        return lu, Jx
-
-    monkeypatch.setattr(_Solver, "_assemble", assemble)
     prob = quintic_hopf()
     hb = hopf_point(prob, [0.0, 0.0], [0.0])
     return continue_cycles(prob, hb, 0, (-1.0, 0.5), settings=Settings(ds=0.01, ds_max=0.05))
@@ -162,7 +155,7 @@ def test_family_through_a_fold_is_unchanged(monkeypatch) -> None:
     br = {m: _family(monkeypatch, m) for m in ("superlu", "condensed")}
     old, new = br["superlu"], br["condensed"]
     assert new.status is Status.REACHED_BOUND and len(new) == len(old)
-    assert "lu_fallbacks" not in new.counters
+    assert new.counters["lu_fallbacks"] == 0 and old.counters["lu_fallbacks"] == 0
     np.testing.assert_allclose(new.p, old.p, rtol=0, atol=1e-9)
     np.testing.assert_allclose(new.period, old.period, rtol=1e-10)
     assert [s.kind for s in new.special_points] == ["LPC"]
