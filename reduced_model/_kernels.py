@@ -867,7 +867,7 @@ def _eval_memo(x, pv, out, aux, full, memo, mode):
 #
 # Costs on the 2-core development machine (omp layer, idle): a launch costs ~1-2 us while
 # the pool's threads still spin after a previous parallel call, ~0.1-1 ms once they sleep (a
-# virtual machine's wake-up); a row ~1.7 us (rhs, aux), ~5 us (dfdpv, 3 slots), ~24 us (jac).
+# virtual machine's wake-up); a row ~1.7 us (rhs), ~5 us (dfdpv, 3 slots), ~24 us (jac).
 # Back-to-back 160-row calls run ~1.9-2x faster threaded; inside the map's cycle family,
 # where calls are ms apart, the chooser ran the jac batches threaded (13-17 us per row) and
 # most rhs batches serially.
@@ -947,7 +947,7 @@ class _PathChooser:
             self.interval = _PROBE_INTERVAL if won else min(2 * self.interval, _MAX_PROBE_INTERVAL)
 
 
-_CHOOSERS = {name: _PathChooser() for name in ("rhs", "aux", "jac", "dfdpv")}
+_CHOOSERS = {name: _PathChooser() for name in ("rhs", "jac", "dfdpv")}
 
 
 def _batched(name: str, serial, threaded, X: np.ndarray, *args) -> np.ndarray:
@@ -1013,39 +1013,18 @@ def _rhs_threaded(X, pv, full):
 
 
 @njit(cache=True)
-def _aux_rows(X, pv, full, aux, first, step):
-    out = np.empty(X.shape[1])
-    for i in range(first, X.shape[0], step):
-        _eval(X[i], pv, out, aux[i], full)
+def aux_batch(X, pv, full):
+    """Auxiliary outputs (AUX_NAMES) of the rows of X (m, n) -> (m, N_AUX).
 
-
-@njit(cache=True, parallel=True)
-def _aux_par(X, pv, full, aux):
-    m = X.shape[0]
-    nch = _n_chunks(m)
-    for c in prange(nch):
-        _aux_rows(X, pv, full, aux, c, nch)
-
-
-@njit(cache=True)
-def _aux_serial(X, pv, full):
-    m = X.shape[0]
+    Serial on purpose: its batches are the samples of a simulation (``simulate`` computes
+    its output channels with it), and the brute-force map runs simulations in several
+    processes at once, so threads here would only oversubscribe the cores.
+    """
+    m, n = X.shape
+    out = np.empty(n)
     aux = np.empty((m, N_AUX))
-    _aux_rows(X, pv, full, aux, 0, 1)
-    return aux
-
-
-def aux_batch(X: np.ndarray, pv: np.ndarray, full: bool) -> np.ndarray:
-    """Auxiliary outputs (AUX_NAMES) of the rows of X (m, n) -> (m, N_AUX); threads as
-    :func:`rhs_batch`."""
-    if X.shape[0] >= _PAR_MIN_ROWS and _threads_usable():
-        return _batched("aux", _aux_serial, _aux_threaded, X, pv, full)
-    return _aux_serial(X, pv, full)
-
-
-def _aux_threaded(X, pv, full):
-    aux = np.empty((X.shape[0], N_AUX))
-    _aux_par(X, pv, full, aux)
+    for i in range(m):
+        _eval(X[i], pv, out, aux[i], full)
     return aux
 
 

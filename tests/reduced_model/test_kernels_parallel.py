@@ -60,7 +60,6 @@ def test_threaded_kernels_equal_serial_bit_for_bit(full: bool, m: int) -> None:
     slots = np.array([_k.INDEX["steer_angle"], _k.INDEX["mu"], _k.THRUST], dtype=np.int64)
     cases = (
         (_k._rhs_par, _k._rhs_serial, _k.rhs_batch, (m, n), ()),
-        (_k._aux_par, _k._aux_serial, _k.aux_batch, (m, _k.N_AUX), ()),
         (_k._jac_par, _k._jac_serial, _k.jac_batch, (m, n, n), ()),
         (_k._dfdpv_par, _k._dfdpv_serial, _k.dfdpv_batch, (m, n, slots.size), (slots,)),
     )
