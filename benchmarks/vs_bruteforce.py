@@ -367,6 +367,15 @@ grid columns agrees with 60 intervals to 4e-4 m/s in speed and 1e-3 s in period 
 V 2.2611-6.9603 against 2.2615-6.9603 m/s; θ 0.4037: 1.0625-7.7318 against 1.0566-7.7319 with
 120 intervals). The map needs the band to ~0.05 m/s."""
 
+MAP_CYCLE_NCOL = 3
+"""Collocation points per mesh interval of the map's cycle families (the study uses 4). On
+F4's family 40 intervals of degree 3 (120 collocation points instead of 160) reach the same
+end (θ 0.3619 against 0.3613) in 133 orbits instead of 152, at ~0.6 of the cost, with the
+stable band at the grid columns within 5e-3 m/s and 3e-3 s of degree 4 (θ 0.4037: V
+1.0570-7.7320 m/s, T 24.266 s against 1.0621-7.7321 m/s, 24.268 s; 60 x 3 gives 1.0564, 120
+x 4 1.0566); 30 intervals of degree 3 no longer pass (300 orbits to θ 0.374, measured
+2026-12-15). The map needs the band to ~0.05 m/s."""
+
 MAP_CYCLE_ORBITS = 300
 """Orbit cap of the map's cycle families: the whole family, to where the study's period bound
 (3 Hopf periods) ends it (F4: HB1 at θ_l 0.578 rad to 0.361 rad, T = 25.7 s, ~110-140 orbits
@@ -380,6 +389,7 @@ def continuation_diagram(
     seed_speeds: Sequence[float],
     cycle_orbits: int = MAP_CYCLE_ORBITS,
     ntst: int = MAP_CYCLE_NTST,
+    ncol: int = MAP_CYCLE_NCOL,
 ) -> Diagram:
     """The diagram the map needs, computed from scratch.
 
@@ -397,6 +407,9 @@ def continuation_diagram(
     ntst : int
         Collocation mesh intervals of the cycles (default :data:`MAP_CYCLE_NTST`; the study
         uses :data:`~validation.study.DEFAULT_CYCLE_NTST`).
+    ncol : int
+        Collocation points per mesh interval (default :data:`MAP_CYCLE_NCOL`; the study
+        uses 4).
     """
     t0 = time.perf_counter()
     study = steering_study(
@@ -405,6 +418,7 @@ def continuation_diagram(
         settings=MAP_BRANCH_SETTINGS,
         cycle_settings=DEFAULT_CYCLE_SETTINGS.replace(max_steps=cycle_orbits),
         ntst=ntst,
+        ncol=ncol,
     )
     desc = [f"{st.name}: {st.status}, {st.wall_time:.2f} s, {st.message}" for st in study.stages]
     p = params.replace(V0=float(V0)) if params.V0 != V0 else params
@@ -552,12 +566,13 @@ def continuation_map(
     V_inits: np.ndarray,
     cycle_orbits: int = MAP_CYCLE_ORBITS,
     ntst: int = MAP_CYCLE_NTST,
+    ncol: int = MAP_CYCLE_NCOL,
 ) -> tuple[Diagram, dict[tuple[int, int], tuple[str, str]], int]:
     """The diagram and the predicted (outcome, reason) of every cell; also the number of
     right-hand-side evaluations the rule needed."""
     seeds_th = np.unique(np.geomspace(thetas[0], thetas[-1], min(4, thetas.size)))
     seeds_V = np.linspace(V_inits[0], V_inits[-1], min(4, V_inits.size))
-    diagram = continuation_diagram(params, V0, seeds_th, seeds_V, cycle_orbits, ntst)
+    diagram = continuation_diagram(params, V0, seeds_th, seeds_V, cycle_orbits, ntst, ncol)
     model = GroundModel(params.replace(V0=V0) if params.V0 != V0 else params)
     n_rhs = 0
 
@@ -808,6 +823,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="maximum orbits per cycle family")  # fmt: skip
     ap.add_argument("--ntst", type=int, default=MAP_CYCLE_NTST,
                     help="mesh intervals of the cycles")  # fmt: skip
+    ap.add_argument("--ncol", type=int, default=MAP_CYCLE_NCOL,
+                    help="collocation points per mesh interval of the cycles")  # fmt: skip
     ap.add_argument(
         "--reuse",
         action="store_true",
@@ -846,7 +863,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # (a) continuation
     load_a0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    diagram, cont_r, n_rhs = continuation_map(params, V0, thetas, V_inits, args.orbits, args.ntst)
+    diagram, cont_r, n_rhs = continuation_map(
+        params, V0, thetas, V_inits, args.orbits, args.ntst, args.ncol
+    )
     t_cont = time.perf_counter() - t0
     load_a = (load_a0, os.getloadavg()[0])
     cont = {c: v[0] for c, v in cont_r.items()}
@@ -994,6 +1013,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "thetas": thetas.tolist(), "V_inits": V_inits.tolist(), "settings": settings,
         "machine": {"host": platform.node(), "cores": os.cpu_count()},
         "continuation_s": t_cont, "continuation_load": list(load_a),
+        "map_cycles": {"ntst": args.ntst, "ncol": args.ncol, "max_orbits": args.orbits},
         "brute_force_s": t_brute, "brute_force_load": list(load_b), "jobs": args.jobs,
         "brute_force_reused": reused is not None, "cells_run": len(done),
         "model_source": src,
