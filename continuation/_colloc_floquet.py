@@ -59,18 +59,21 @@ def interval_maps(col: Collocation, T: float, Jx: np.ndarray) -> np.ndarray:
     """
     nt, nc, n = col.ntst, col.ncol, col.n
     eye = np.eye(n)
-    # h_j times the collocation block of interval j: D[k,l] I - T h_j L[k,l] J_jk
-    B = (
-        col.Dg[None, :, None, :, None] * eye[None, None, :, None, :]
-        - (T * col.h)[:, None, None, None, None]
-        * col.Lg[None, :, None, :, None]
-        * Jx[:, :, :, None, :]
-    )  # (nt, nc, n, nc+1, n)
-    B = B.reshape(nt, nc * n, (nc + 1) * n)
-    left = B[:, :, :n]
-    rest = B[:, :, n:]
-    Y = np.linalg.solve(rest, -left)  # (nt, nc*n, n): interior nodes and the right end
-    return Y[:, -n:, :]
+    Th = (T * col.h)[:, None, None, None, None]
+    # h_j times the collocation block of interval j, D[k,l] I - T h_j L[k,l] J_jk, built as
+    # its first-node columns and the others, each contiguous for the batched solve (which
+    # copied the strided slices of one array before): the same numbers, bit for bit
+    left = (
+        col.Dg[None, :, None, :1, None] * eye[None, None, :, None, :]
+        - Th * col.Lg[None, :, None, :1, None] * Jx[:, :, :, None, :]
+    ).reshape(nt, nc * n, n)
+    rest = (
+        col.Dg[None, :, None, 1:, None] * eye[None, None, :, None, :]
+        - Th * col.Lg[None, :, None, 1:, None] * Jx[:, :, :, None, :]
+    ).reshape(nt, nc * n, nc * n)
+    # interior nodes and the right end; solve(A, -b) = -solve(A, b) exactly (A's LU is shared)
+    Y = np.linalg.solve(rest, left)
+    return -Y[:, -n:, :]
 
 
 def _scaled_block_product(Rs: np.ndarray, a: int, b: int) -> tuple[np.ndarray, float]:

@@ -5,15 +5,18 @@ reference here is the textbook sweep with ``numpy.linalg.qr`` normalised to a po
 diagonal. Householder QR of a column-sign-flipped matrix gives exactly the same Q, so the
 orthogonal factors must agree bit for bit up to column signs, and the R factors up to row
 and column signs. The vectorised convergence tests are compared with direct loops over the
-splits, and the sign bookkeeping with products whose (negative) multipliers are known exactly.
+splits, the sign bookkeeping with products whose (negative) multipliers are known exactly,
+and the interval maps with the block matrix built whole (the former construction).
 """
 
 from __future__ import annotations
 
 import itertools
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 from continuation._colloc_floquet import (
     _CLUSTER_SPAN,
@@ -23,6 +26,7 @@ from continuation._colloc_floquet import (
     _all_separated_converged,
     _converged_boundaries,
     _qr_sweep,
+    interval_maps,
     multipliers_from_maps,
 )
 
@@ -148,3 +152,29 @@ def test_vectorised_convergence_tests_equal_the_loops() -> None:
         assert got == reference_all_converged(ok, logd)
         n_true += got
     assert n_true > 0  # both outcomes were exercised
+
+
+def test_interval_maps_equal_the_one_array_construction() -> None:
+    """The split construction of the interval blocks against the block matrix built whole and
+    sliced (the former code): bit for bit; and against a dense solve of each interval."""
+    rng = np.random.default_rng(11)
+    nt, nc, n = 6, 4, 5
+    col = SimpleNamespace(
+        ntst=nt, ncol=nc, n=n, Dg=rng.standard_normal((nc, nc + 1)),
+        Lg=rng.standard_normal((nc, nc + 1)), h=rng.uniform(0.05, 0.3, nt),
+    )  # fmt: skip
+    Jx = rng.standard_normal((nt, nc, n, n))
+    T = 3.7
+    eye = np.eye(n)
+    B = (
+        col.Dg[None, :, None, :, None] * eye[None, None, :, None, :]
+        - (T * col.h)[:, None, None, None, None]
+        * col.Lg[None, :, None, :, None]
+        * Jx[:, :, :, None, :]
+    ).reshape(nt, nc * n, (nc + 1) * n)
+    ref = np.linalg.solve(B[:, :, n:], -B[:, :, :n])[:, -n:, :]
+    got = interval_maps(col, T, Jx)
+    assert np.array_equal(got, ref)
+    for j in range(nt):  # one interval at a time with scipy's dense solver
+        Y = sla.solve(B[j, :, n:], -B[j, :, :n])
+        np.testing.assert_allclose(got[j], Y[-n:], rtol=1e-10, atol=1e-12 * np.abs(Y).max())
