@@ -492,6 +492,7 @@ class _Solver:
         dXref: np.ndarray,
         row: np.ndarray,
         target: float,
+        moved: bool = False,
     ) -> tuple[np.ndarray, int, Any, np.ndarray] | None:
         """Solve ``G(u) = 0``, ``row · u = target``; ``None`` when the corrector fails.
 
@@ -499,12 +500,18 @@ class _Solver:
         assemblies the correction took (see the class docstring), ``lu`` and ``Jx`` are exact
         within one corrector tolerance of ``u``. ``Settings.newton_max_iter`` caps the
         assemblies of one attempt, ``_CHORD_MAX_ITER`` the updates.
+
+        ``moved=True``: the step starts from an orbit just moved to an adapted mesh, whose
+        failure the caller handles cheaply by undoing the adaptation (see
+        :func:`continue_cycles`). The correction then gives up early: no full-Newton retry
+        after a failed chord attempt, and a stop as soon as two Newton updates in a row (on
+        fresh matrices) grow, the sign that the start is outside Newton's region.
         """
         if not self.settings.chord_newton:
             return self._iterate(col, u0, dXref, row, target, chord=False)
         lu0 = self.counter["lu_factorizations"]
-        res = self._iterate(col, u0, dXref, row, target, chord=True)
-        if res is None and self.counter["lu_factorizations"] - lu0 <= 1:
+        res = self._iterate(col, u0, dXref, row, target, chord=True, moved=moved)
+        if res is None and not moved and self.counter["lu_factorizations"] - lu0 <= 1:
             # failed on the predictor's matrix alone (no Newton step taken): full Newton from
             # the same predictor, so that the chord iteration does not lose a step that full
             # Newton would take (after a refresh it has taken Newton steps already)
@@ -514,7 +521,7 @@ class _Solver:
                 res = (res[0], res[1] + 1, res[2], res[3])
         return res
 
-    def _iterate(self, col, u0, dXref, row, target, chord: bool):
+    def _iterate(self, col, u0, dXref, row, target, chord: bool, moved: bool = False):
         st = self.settings
         u = u0.copy()
         lu: Any = None
@@ -523,6 +530,7 @@ class _Solver:
         assemblies = 0
         last_norm = math.inf  # the last update kept
         exact_norm = math.inf  # update norm of the last iteration on a fresh matrix
+        growths = 0  # consecutive Newton updates (fresh matrices) larger than the one before
         try:
             for _ in range(_CHORD_MAX_ITER):
                 keep: dict = {}
@@ -565,6 +573,9 @@ class _Solver:
                 if fresh:
                     if assemblies > 2 and norm > 2.0 * exact_norm:
                         return None  # diverging with the exact Jacobian
+                    growths = growths + 1 if norm > exact_norm else 0
+                    if moved and growths >= 2:
+                        return None  # not contracting: undo the adaptation (see correct)
                     exact_norm = norm
                 if chord and not fresh and norm > _CHORD_CONTRACTION * last_norm:
                     # poor contraction: drop this update and take a Newton step from the
@@ -879,7 +890,18 @@ def continue_cycles(
         dX = _dXref(col, prev.u)
         row = col.weights * prev.v
         base = float(row @ prev.u)
-        res = solver.correct(col, prev.u + ds * prev.v, dX, row, base + ds)
+        # From an orbit just moved to an adapted mesh the corrector gives up early (no
+        # full-Newton retry, a stop at two growing Newton updates in a row): the adaptation is
+        # undone instead (below). On the UAV's stiff family the retry never converged from a
+        # moved orbit (0 of 46, 38 and 37 failed adaptations with 40 x 4, 60 x 4 and 40 x 3
+        # points) and cost one assembly each, and no successful correction from a moved orbit
+        # had two growing updates in a row, while failed ones went on for up to 8 assemblies.
+        # The moved orbit is off in its stiff components, whose collocation polynomials depend
+        # on the mesh (derivative jumps at the mesh points as large as the derivative itself),
+        # not in a way Newton steps from the predictor repair.
+        res = solver.correct(
+            col, prev.u + ds * prev.v, dX, row, base + ds, moved=prev.orig is not None
+        )
         accepted = False
         if res is not None:
             u_new, assemblies, lu, Jx = res

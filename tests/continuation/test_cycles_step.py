@@ -205,3 +205,41 @@ def test_failed_correction_after_mesh_adaptation_retries_on_the_old_mesh(monkeyp
     for i in range(len(br)):
         assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-6
     assert np.allclose(br.period, 2 * math.pi, atol=1e-8)
+
+
+def test_failed_step_from_a_moved_orbit_is_not_retried_with_full_newton(monkeypatch) -> None:
+    """A chord failure from an orbit just moved to an adapted mesh undoes the adaptation at
+    once: no full-Newton retry from the moved orbit (it never converged on the UAV's stiff
+    family and cost one assembly each), while ordinary steps keep it. The family is still the
+    closed form, every adaptation undone."""
+    from continuation._cycles import _Solver
+
+    calls = {"n": 0}
+    transfer = Collocation.transfer
+
+    def corrupt_orbit(self, X, other):
+        calls["n"] += 1
+        out = transfer(self, X, other)
+        return np.full_like(out, np.nan) if calls["n"] % 2 == 1 else out
+
+    full_newton_from_nan = {"n": 0}
+    iterate = _Solver._iterate
+
+    def spy(self, col, u0, dXref, row, target, chord, **kw):
+        if not chord and not np.all(np.isfinite(u0)):
+            full_newton_from_nan["n"] += 1
+        return iterate(self, col, u0, dXref, row, target, chord, **kw)
+
+    monkeypatch.setattr(Collocation, "transfer", corrupt_orbit)
+    monkeypatch.setattr(_Solver, "_iterate", spy)
+    prob = hopf_normal_form(0.0, 1.0, -1.0)
+    q = np.array([1.0, -1j]) / math.sqrt(2.0)
+    hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": 1.0, "q": q})
+    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), ntst=20, settings=Settings(ds=0.01, ds_max=0.05))
+    c = br.counters
+    assert br.status is Status.REACHED_BOUND, br.message
+    assert c["mesh_adaptations"] >= 3
+    assert c["mesh_reverts"] == c["mesh_adaptations"]
+    assert full_newton_from_nan["n"] == 0
+    for i in range(len(br)):
+        assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-6
