@@ -357,13 +357,15 @@ DEFAULT_GRID = (40, 39)
 """Default grid: 40 steering angles x 39 initial speeds (2.1 m/s apart). It contains the
 issue's minimum grid 40 x 20 (every other speed), whose agreement is printed as well. The
 continuation map's cost does not depend on the grid, the brute force's grows with its cells:
-on 40 x 20 the brute force of F4 takes only ~60 times the map (see docs/performance.md)."""
+on F4 the brute force takes ~200 times the map on 40 x 39 and ~120 times on 40 x 20 (session 4,
+see docs/performance.md)."""
 
 MAP_CYCLE_NTST = 40
-"""Mesh intervals of the map's cycle families. With the engine's current step control 40
-intervals pass F4's relaxation orbits (they failed at θ 0.5385 before) and cost ~0.65 of 60
-per family (152 orbits in 11.6 s against 142 in 17.4 s, quiet machine); the stable band at the
-grid columns agrees with 60 intervals to 4e-4 m/s in speed and 1e-3 s in period (θ 0.4869:
+"""Mesh intervals of the map's cycle families. With the engine's step control since session 3,
+40 intervals pass F4's relaxation orbits (they failed at θ 0.5385 before) and cost ~0.65 of 60
+per family (degree 4: 152 orbits in 11.6 s against 142 in 17.4 s, quiet machine, session 3);
+with degree 4 the stable band at the grid columns agrees with 60 intervals to 4e-4 m/s in speed
+and 1e-3 s in period (θ 0.4869:
 V 2.2611-6.9603 against 2.2615-6.9603 m/s; θ 0.4037: 1.0625-7.7318 against 1.0566-7.7319 with
 120 intervals). The map needs the band to ~0.05 m/s."""
 
