@@ -336,10 +336,15 @@ class Collocation:
         ``dfdp`` (one sweep of ``f`` instead of one of ``dfdp``; relative error ~1e-8): for a
         chord matrix, which only sets the convergence rate of the corrector.
         """
+        data = self._csc_buffer()
         nb = self._derivative_blocks.size
-        data = np.empty(nb + 2 * (self.ntst * self.ncol * self.n + self.n) + self.n_x + self.size)
         _, Jx, F, Fp, T = self._jacobian_parts(u, counter, F, exact_fp, out=data[:nb])
         return self._csc(data, F, Fp, T, dXref, border), Jx
+
+    def _csc_buffer(self) -> np.ndarray:
+        """An empty buffer for :meth:`_csc`: the collocation blocks first, then the rest."""
+        ncoll = self.ntst * self.ncol * self.n
+        return np.empty(self._derivative_blocks.size + 2 * (ncoll + self.n) + self.n_x + self.size)
 
     def _csc(self, data, F, Fp, T, dXref, border) -> sp.csc_matrix:
         """The bordered matrix from a buffer whose first entries hold the collocation blocks.
@@ -400,7 +405,7 @@ class Collocation:
                 return lu, Jx
             counter["lu_fallbacks"] = counter.get("lu_fallbacks", 0) + 1
             logger.debug("condensed factorisation met a singular block; using SuperLU")
-            data = np.empty(blocks.size + 2 * (F.size + self.n) + self.n_x + self.size)
+            data = self._csc_buffer()
             data[: blocks.size] = blocks.ravel()
             return self.factorize(self._csc(data, F, Fp, T, dXref, border)), Jx
         M, Jx = self.bordered_jacobian(u, dXref, border, counter, F, exact_fp)

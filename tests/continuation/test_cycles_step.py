@@ -173,12 +173,9 @@ def test_hopf_normal_form_steps_grow_to_ds_max() -> None:
         assert abs(br.min_max(i)[1][0] - math.sqrt(br.p[i, 0])) < 1e-6
 
 
-def test_failed_correction_after_mesh_adaptation_retries_on_the_old_mesh(monkeypatch) -> None:
-    """An orbit moved to an adapted mesh from which the corrector fails (here: its transfer
-    corrupted to NaN, standing for an interpolant outside Newton's region, as on the stiff
-    UAV orbits) is put back on its old mesh and the step retried there: the family is the
-    closed form all the way, every adaptation is undone, and the next one comes the usual 3
-    accepted steps later."""
+def _family_with_corrupted_transfers(monkeypatch):
+    """The Hopf normal form's family with every orbit moved to an adapted mesh set to NaN
+    (standing for an interpolant outside Newton's region, as on the stiff UAV orbits)."""
     calls = {"n": 0}
     transfer = Collocation.transfer
 
@@ -193,7 +190,15 @@ def test_failed_correction_after_mesh_adaptation_retries_on_the_old_mesh(monkeyp
     q = np.array([1.0, -1j]) / math.sqrt(2.0)
     hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": 1.0, "q": q})
     st = Settings(ds=0.01, ds_max=0.05)
-    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), ntst=20, settings=st)
+    return continue_cycles(prob, hb, 0, (-1.0, 1.0), ntst=20, settings=st)
+
+
+def test_failed_correction_after_mesh_adaptation_retries_on_the_old_mesh(monkeypatch) -> None:
+    """An orbit moved to an adapted mesh from which the corrector fails (here: its transfer
+    corrupted to NaN) is put back on its old mesh and the step retried there: the family is
+    the closed form all the way, every adaptation is undone, and the next one comes the
+    usual 3 accepted steps later."""
+    br = _family_with_corrupted_transfers(monkeypatch)
     c = br.counters
     assert br.status is Status.REACHED_BOUND, br.message
     assert c["mesh_adaptations"] >= 3
@@ -214,14 +219,6 @@ def test_failed_step_from_a_moved_orbit_is_not_retried_with_full_newton(monkeypa
     closed form, every adaptation undone."""
     from continuation._cycles import _Solver
 
-    calls = {"n": 0}
-    transfer = Collocation.transfer
-
-    def corrupt_orbit(self, X, other):
-        calls["n"] += 1
-        out = transfer(self, X, other)
-        return np.full_like(out, np.nan) if calls["n"] % 2 == 1 else out
-
     full_newton_from_nan = {"n": 0}
     iterate = _Solver._iterate
 
@@ -230,12 +227,8 @@ def test_failed_step_from_a_moved_orbit_is_not_retried_with_full_newton(monkeypa
             full_newton_from_nan["n"] += 1
         return iterate(self, col, u0, dXref, row, target, chord, **kw)
 
-    monkeypatch.setattr(Collocation, "transfer", corrupt_orbit)
     monkeypatch.setattr(_Solver, "_iterate", spy)
-    prob = hopf_normal_form(0.0, 1.0, -1.0)
-    q = np.array([1.0, -1j]) / math.sqrt(2.0)
-    hb = SpecialPoint("HB", 0, np.zeros(2), prob.p0, True, data={"omega": 1.0, "q": q})
-    br = continue_cycles(prob, hb, 0, (-1.0, 1.0), ntst=20, settings=Settings(ds=0.01, ds_max=0.05))
+    br = _family_with_corrupted_transfers(monkeypatch)
     c = br.counters
     assert br.status is Status.REACHED_BOUND, br.message
     assert c["mesh_adaptations"] >= 3
